@@ -1,0 +1,293 @@
+"""The Python API: reconstruct the dense row of views from a few captured ones.
+
+``reconstruct`` takes views as an array (n, H, W) or (n, H, W, C) and returns the
+(n - 1) * rate + 1 views of the dense row in the input's dtype, with the captured views
+unchanged.  Image rows are processed in blocks (each block is b * C EPIs) so memory stays
+bounded whatever the image size; the solver backend ("numpy" reference or "opencl"
+engine) does the sparse inpainting of each block.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any, Optional, Sequence, Union
+
+import numpy as np
+
+from .epi import EPIPlan, plan_epis, sample_rows
+from .reference import SolverOptions
+from .shearlets import frame_spectra
+
+__all__ = ["reconstruct", "reconstruct_with_info", "Reconstruction", "prepare_views", "DEFAULT_ITERATIONS"]
+
+DEFAULT_ITERATIONS = {"dore": 30, "iht": 100}
+
+DisparityArg = Union[None, float, Sequence[float]]
+
+
+@dataclass
+class Reconstruction:
+    """The dense row and how it was made."""
+
+    views: np.ndarray
+    plan: EPIPlan
+    disparity: tuple[float, float]
+    disparity_source: str
+    options: SolverOptions
+    precision: str
+    backend: str
+    device: str
+    seconds: float
+    details: dict = field(default_factory=dict)
+
+
+def prepare_views(views: Any) -> np.ndarray:
+    """Validate the input views and return them as (n, H, W, C)."""
+    arr = np.asarray(views)
+    if arr.ndim == 3:
+        arr = arr[..., None]
+    if arr.ndim != 4:
+        raise ValueError(f"views must be an array (n, H, W) or (n, H, W, C), got shape {arr.shape}")
+    if arr.shape[0] < 2:
+        raise ValueError(f"need at least 2 views, got {arr.shape[0]}")
+    if min(arr.shape[1:3]) < 1:
+        raise ValueError(f"views have an empty image size {arr.shape[1:3]}")
+    if arr.dtype.kind not in "uif" or arr.dtype == np.bool_:
+        raise ValueError(f"views must be numeric (uint8, uint16, float), got {arr.dtype}")
+    if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise ValueError(f"views contain NaN/Inf (first at view {bad[0]}, row {bad[1]}, column {bad[2]})")
+    return arr
+
+
+def _to_float(views: np.ndarray) -> np.ndarray:
+    if views.dtype.kind in "ui":
+        peak = np.iinfo(views.dtype).max
+        return views.astype(np.float32) / np.float32(peak)
+    return views.astype(np.float32)
+
+
+def _from_float(x: np.ndarray, dtype: np.dtype) -> np.ndarray:
+    if dtype.kind in "ui":
+        info = np.iinfo(dtype)
+        return np.clip(np.rint(x * np.float64(info.max)), info.min, info.max).astype(dtype)
+    return x.astype(dtype)
+
+
+def _parse_disparity(disparity: DisparityArg) -> Optional[tuple[float, float]]:
+    if disparity is None:
+        return None
+    if np.isscalar(disparity):
+        d = float(disparity)
+        return d, d
+    values = [float(v) for v in disparity]
+    if len(values) != 2:
+        raise ValueError(f"disparity must be (dmin, dmax), got {disparity!r}")
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError(f"disparity must be finite, got {disparity!r}")
+    if values[0] > values[1]:
+        raise ValueError(f"disparity (dmin, dmax) = {tuple(values)} is reversed: dmin must be <= dmax")
+    return values[0], values[1]
+
+
+def _rows_per_block(plan: EPIPlan, channels: int, budget_bytes: float, arrays_per_epi: int) -> int:
+    per_epi = plan.epi_height * plan.epi_width * 4 * arrays_per_epi
+    return max(1, int(budget_bytes // (per_epi * channels)))
+
+
+def reconstruct_with_info(
+    views: Any,
+    rate: int,
+    *,
+    disparity: DisparityArg = None,
+    backend: Optional[str] = None,
+    device: Any = None,
+    method: str = "dore",
+    iterations: Optional[int] = None,
+    precision: str = "float32",
+    progress: bool = False,
+    lambda_max: float = 2.0,
+    lambda_min: float = 0.02,
+    schedule: str = "linear",
+    tolerance: float = 0.0,
+    shear: str = "cubic",
+    fft_size: str = "smooth",
+    scales: Optional[int] = None,
+    min_height: Optional[int] = None,
+    rows_per_block: Optional[int] = None,
+    memory_budget: float = 512e6,
+) -> Reconstruction:
+    """Like :func:`reconstruct` but also returns the plan, disparity, device and timing."""
+    start = time.perf_counter()
+    arr = prepare_views(views)
+    if int(rate) != rate or rate < 1:
+        raise ValueError(f"rate must be an integer >= 1, got {rate!r}")
+    rate = int(rate)
+    if precision not in ("float32", "float64"):
+        raise ValueError(f"precision must be 'float32' or 'float64', got {precision!r}")
+    if method not in DEFAULT_ITERATIONS:
+        raise ValueError(f"method must be one of {sorted(DEFAULT_ITERATIONS)}, got {method!r}")
+    options = SolverOptions(
+        method=method,
+        iterations=int(iterations or DEFAULT_ITERATIONS[method]),
+        lambda_max=lambda_max,
+        lambda_min=lambda_min,
+        schedule=schedule,
+        tolerance=tolerance,
+    )
+    drange = _parse_disparity(disparity)
+    source = "given"
+    if drange is None:
+        from .disparity import estimate_disparity
+
+        drange = estimate_disparity(arr)
+        source = "estimated"
+    n, h, w, c = arr.shape
+    plan = plan_epis(
+        n, w, rate, drange[0], drange[1], scales=scales, fft_size=fft_size, min_height=min_height, shear=shear
+    )
+    solver = _make_solver(backend, device, plan, options, precision)
+    if rate == 1:
+        elapsed = time.perf_counter() - start
+        return Reconstruction(arr.copy(), plan, drange, source, options, precision, solver.name, solver.device_name, elapsed)
+
+    floats = _to_float(arr)
+    spectra = frame_spectra(plan.scales, (plan.epi_height, plan.epi_width))
+    pre = plan.pre_shear_positions()
+    post = plan.post_shear_positions()
+    out = np.empty((plan.output_views, h, w, c), dtype=arr.dtype)
+    block = rows_per_block or _rows_per_block(plan, c, memory_budget, solver.arrays_per_epi)
+    block = max(1, min(block, h))
+    bar = _progress_bar(h, progress, f"lfcl {solver.name}")
+    solve_seconds = 0.0
+    try:
+        for y0 in range(0, h, block):
+            y1 = min(h, y0 + block)
+            b = y1 - y0
+            rows = floats[:, y0:y1].transpose(1, 3, 0, 2).reshape(b * c, n, w)
+            sheared = sample_rows(rows, pre, plan.shear)
+            lo = sheared.min(axis=(1, 2))
+            hi = sheared.max(axis=(1, 2))
+            span = np.where(hi > lo, hi - lo, 1.0).astype(np.float32)
+            data = np.zeros((b * c, plan.epi_height, plan.epi_width), dtype=np.float32)
+            data[:, plan.known_rows] = (sheared - lo[:, None, None]) / span[:, None, None]
+            t0 = time.perf_counter()
+            solved = solver.solve(data, spectra)
+            solve_seconds += time.perf_counter() - t0
+            dense = solved[:, plan.top + plan.output_rows].astype(np.float32)
+            dense = dense * span[:, None, None] + lo[:, None, None]
+            result = sample_rows(dense, post, plan.shear)
+            np.clip(result, lo[:, None, None], hi[:, None, None], out=result)
+            result[:, ::rate] = rows
+            result = result.reshape(b, c, plan.output_views, w).transpose(2, 0, 3, 1)
+            out[:, y0:y1] = _from_float(result, arr.dtype)
+            out[::rate, y0:y1] = arr[:, y0:y1]  # captured views bit-exact
+            bar.update(b)
+    finally:
+        bar.close()
+    elapsed = time.perf_counter() - start
+    details = {"solve_seconds": solve_seconds, "rows_per_block": block, "frame_channels": spectra.channels}
+    details.update(solver.details())
+    return Reconstruction(out, plan, drange, source, options, precision, solver.name, solver.device_name, elapsed, details)
+
+
+def reconstruct(
+    views: Any,
+    rate: int,
+    *,
+    disparity: DisparityArg = None,
+    backend: Optional[str] = None,
+    device: Any = None,
+    method: str = "dore",
+    iterations: Optional[int] = None,
+    precision: str = "float32",
+    progress: bool = False,
+    **options: Any,
+) -> np.ndarray:
+    """Synthesise the dense row of views between captured ones.
+
+    views: (n, H, W) or (n, H, W, C) array of n >= 2 rectified, equally spaced views of one
+    row, left camera first.  rate: output views per input gap (R - 1 new views per gap).
+    disparity: (dmin, dmax) in px between consecutive input views, HCI sign (positive =
+    content moves toward smaller x as the view index grows); estimated when None.
+    backend: "numpy" (reference) or "opencl" (default when an OpenCL device exists).
+    device: anything :func:`lfcl.device.get_queue` accepts (name, "0:1", Device, Context,
+    CommandQueue).  method: "dore" (accelerated, 30 iterations) or "iht" (plain, 100).
+    Further keyword options: lambda_max, lambda_min, schedule, tolerance, shear, fft_size,
+    scales, min_height, rows_per_block, memory_budget.
+
+    Returns the (n - 1) * rate + 1 views in the input's dtype; captured views unchanged.
+    """
+    return reconstruct_with_info(
+        views, rate, disparity=disparity, backend=backend, device=device, method=method,
+        iterations=iterations, precision=precision, progress=progress, **options,
+    ).views
+
+
+class _NumpySolver:
+    """Runs the NumPy reference solver on each block of EPIs."""
+
+    name = "numpy"
+    device_name = "host CPU (NumPy)"
+    arrays_per_epi = 12
+
+    def __init__(self, plan: EPIPlan, options: SolverOptions, precision: str):
+        self.mask = plan.mask()
+        self.options = options
+        self.precision = precision
+
+    def solve(self, data: np.ndarray, spectra) -> np.ndarray:
+        from .reference import solve
+
+        return solve(data, self.mask, spectra, self.options, precision=self.precision)
+
+    def details(self) -> dict:
+        return {}
+
+
+def available_backends() -> list[str]:
+    names = ["numpy"]
+    try:
+        from . import engine  # noqa: F401
+        names.insert(0, "opencl")
+    except ImportError:
+        pass
+    return names
+
+
+def _make_solver(backend, device, plan, options, precision):
+    if backend is None:
+        backend = "opencl" if _opencl_available(device) else "numpy"
+    if backend == "numpy":
+        if device is not None:
+            raise ValueError("device= applies to the opencl backend; drop it or use backend='opencl'")
+        return _NumpySolver(plan, options, precision)
+    if backend == "opencl":
+        try:
+            from .engine import OpenCLSolver
+        except ImportError as exc:  # pragma: no cover - depends on the install
+            raise ValueError(f"the opencl backend is not available: {exc}") from exc
+        return OpenCLSolver(plan, options, precision, device)
+    raise ValueError(f"backend must be 'numpy' or 'opencl', got {backend!r}")
+
+
+def _opencl_available(device) -> bool:
+    try:
+        from . import engine  # noqa: F401
+        from .device import get_queue
+
+        get_queue(device)
+        return True
+    except Exception:
+        if device is not None:
+            raise
+        return False
+
+
+def _progress_bar(total: int, enabled: bool, desc: str):
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="row", desc=desc, file=sys.stderr, disable=not enabled, leave=False)
