@@ -3,7 +3,8 @@
 HCI sign: positive disparity d means content at x in view i appears at x - d in view i + 1.
 The estimate is robust rather than exact: a window-based sub-pixel matcher (sum of absolute
 differences over a box, parabola fit around the best integer shift) on textured pixels of
-a few neighbouring pairs, whose low and high percentiles, widened by a margin, give the
+a few neighbouring pairs that pass a left-right consistency check and agree with the match two views
+apart (2 d), whose low and high percentiles, widened by a margin, give the
 range.  The frame only needs the range to be covered, so erring wide costs a little speed,
 erring narrow costs quality.
 """
@@ -54,13 +55,23 @@ def match_disparity(a: np.ndarray, b: np.ndarray, search: int, radius: int = 4):
     disparity = shifts[inner] + np.clip(offset, -0.5, 0.5)
     # confidence: textured along x, a distinct minimum, not at the search bound
     grad = _box(np.abs(np.diff(a, axis=1, append=a[:, -1:])), radius)
-    texture = grad > np.percentile(grad, 50)
-    distinct = c1 < 0.8 * np.median(costs, axis=0)
+    # textured: mean |dI/dx| over the window above 1 % of the grey range and the 25th percentile
+    # (dark, noisy backgrounds match consistently but wrongly)
+    texture = grad > max(np.percentile(grad, 25), 0.01 * (2 * radius + 1) ** 2)
     interior = (best > 0) & (best < len(shifts) - 1)
     margin = search + radius + 1
     valid_x = np.zeros_like(texture)
     valid_x[:, margin : w - margin] = True
-    return disparity, texture & distinct & interior & valid_x
+    return disparity, texture & interior & valid_x
+
+
+def _consistent(d_ab: np.ndarray, d_ba: np.ndarray, tol: float = 1.0) -> np.ndarray:
+    """Left-right check: the match a -> b lands on a pixel of b that matches back."""
+    h, w = d_ab.shape
+    x = np.arange(w)[None, :]
+    target = np.clip(np.rint(x - d_ab).astype(int), 0, w - 1)
+    back = np.take_along_axis(d_ba, target, axis=1)
+    return np.abs(d_ab + back) < tol
 
 
 def estimate_disparity(
@@ -87,6 +98,12 @@ def estimate_disparity(
     samples = []
     for i in picks:
         d, ok = match_disparity(gray[i], gray[i + 1], search)
+        d_back, _ = match_disparity(gray[i + 1], gray[i], search)
+        ok &= _consistent(d, d_back)
+        # a true disparity d between neighbours is 2 d two views apart: random matches are not
+        if i + 2 < n:
+            d2, ok2 = match_disparity(gray[i], gray[i + 2], 2 * search)
+            ok &= ok2 & (np.abs(d2 - 2 * d) < 1.0)
         samples.append(d[ok])
     values = np.concatenate(samples) if samples else np.zeros(0)
     if values.size < 50:

@@ -2,7 +2,7 @@
 
 PSNR follows the ICME 2018 DSLF challenge: per view, over all colour channels, with peak
 255 for 8-bit data, 65535 for 16-bit and 1.0 for float.  SSIM is Wang et al. (2004) with an
-11 x 11 Gaussian window (sigma 1.5), computed per channel on the grey range of the peak and
+11 x 11 Gaussian window (sigma 1.5; narrower on bands under 11 rows), computed per channel on the grey range of the peak and
 averaged.
 """
 
@@ -59,12 +59,19 @@ def ssim(estimate: np.ndarray, truth: np.ndarray, peak: float | None = None, bor
     b = _crop(np.asarray(truth, dtype=np.float64), border) / peak
     if a.ndim == 2:
         a, b = a[..., None], b[..., None]
-    if min(a.shape[:2]) < 11:
-        raise ValueError(f"SSIM needs views of at least 11 x 11 pixels, got {a.shape[:2]}")
+    # the standard 11 x 11 window; narrower (same sigma / radius ratio) on thin bands of rows
+    radius = min(5, (min(a.shape[:2]) - 1) // 2)
+    if radius < 1:
+        raise ValueError(f"SSIM needs views of at least 3 x 3 pixels, got {a.shape[:2]}")
+    sigma = 1.5 * radius / 5
     c1, c2 = 0.01**2, 0.03**2
-    mu_a, mu_b = _gaussian_filter(a), _gaussian_filter(b)
-    saa = _gaussian_filter(a * a) - mu_a**2
-    sbb = _gaussian_filter(b * b) - mu_b**2
-    sab = _gaussian_filter(a * b) - mu_a * mu_b
+
+    def filt(x):
+        return _gaussian_filter(x, sigma, radius)
+
+    mu_a, mu_b = filt(a), filt(b)
+    saa = filt(a * a) - mu_a**2
+    sbb = filt(b * b) - mu_b**2
+    sab = filt(a * b) - mu_a * mu_b
     s = ((2 * mu_a * mu_b + c1) * (2 * sab + c2)) / ((mu_a**2 + mu_b**2 + c1) * (saa + sbb + c2))
     return float(s.mean())

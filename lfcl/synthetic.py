@@ -45,7 +45,8 @@ class LayeredScene:
         for (fy, fx), ph, am in zip(layer.freqs, layer.phases, layer.amps):
             arg = 2 * np.pi * (fy * y + fx * x)
             out += am * np.sin(arg[..., None] + ph)
-        return out
+        # a smooth squashing into (0.05, 0.95): no clipping kinks, so sub-pixel shifts stay exact
+        return 0.5 + 0.45 * np.tanh((out - 0.5) / 0.45)
 
     def render(self, position: float) -> np.ndarray:
         y, x = np.mgrid[0 : self.height, 0 : self.width].astype(np.float64)
@@ -60,7 +61,7 @@ class LayeredScene:
             dist = np.sqrt((y - cy) ** 2 + (xs - cx) ** 2)
             alpha = np.clip(layer.radius - dist + 0.5, 0.0, 1.0)[..., None]
             image = alpha * colour + (1 - alpha) * image
-        return np.clip(image, 0, 1).astype(np.float32)
+        return image.astype(np.float32)
 
     def views(self, positions) -> np.ndarray:
         """Views at the given positions, stacked: (n, H, W, C) float32."""

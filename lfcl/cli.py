@@ -1,0 +1,343 @@
+"""The ``lfcl`` command line: reconstruct, evaluate, devices, demo.
+
+User mistakes (bad folders, files, parameters) end in one ``lfcl: error: ...`` line and
+exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+
+from . import __version__
+
+MANIFEST = "manifest.json"
+
+
+class UserError(Exception):
+    """An error caused by the user's input: reported without a traceback."""
+
+
+def _fail(message: str) -> int:
+    print(f"lfcl: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}")
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}")
+    if not np.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def _add_solver_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("solver")
+    g.add_argument("--method", choices=["dore", "iht"], default="dore", help="DORE-accelerated (default) or plain IHT")
+    g.add_argument("--iterations", type=_positive_int, help="iterations (default 30 for dore, 100 for iht)")
+    g.add_argument("--precision", choices=["float32", "float64"], default="float32")
+    g.add_argument("--lambda-max", type=_finite_float, default=2.0, help="first threshold level (default 2)")
+    g.add_argument("--lambda-min", type=_finite_float, default=0.02, help="last threshold level (default 0.02)")
+    g.add_argument("--schedule", choices=["linear", "exponential"], default="linear")
+    g.add_argument("--tolerance", type=_finite_float, default=0.0, help="stop early when the relative change is below this")
+    g.add_argument("--shear", choices=["cubic", "linear", "nearest"], default="cubic", help="pre/post-shear interpolation")
+    g.add_argument("--fft-size", choices=["smooth", "pow2"], default="smooth", help="EPI padding: 2^a3^b5^c or 2^a")
+    g.add_argument("--scales", type=_positive_int, help="frame scales J (default: the smallest the disparity needs)")
+    g.add_argument("--backend", choices=["opencl", "numpy"], help="solver backend (default: opencl when a device exists)")
+    g.add_argument("--device", help="OpenCL device: index pair like 0:1 or part of its name (see 'lfcl devices')")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="lfcl", description="Densely sampled light fields from a few views (shearlet EPI inpainting).")
+    parser.add_argument("--version", action="version", version=f"lfcl {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("reconstruct", help="synthesise the views between captured ones")
+    r.add_argument("input", help="folder with one row of rectified views (left camera first)")
+    r.add_argument("-o", "--output", required=True, help="output folder (created; must be empty or an earlier lfcl output)")
+    r.add_argument("--rate", type=_positive_int, required=True, help="output views per input gap (R - 1 new views per gap)")
+    r.add_argument("--disparity", nargs=2, type=_finite_float, metavar=("DMIN", "DMAX"),
+                   help="disparity range in px between consecutive input views; positive = content moves toward "
+                   "smaller x as the view index grows (HCI sign). Estimated when omitted")
+    r.add_argument("--every", type=_positive_int, default=1,
+                   help="use every K-th view of the folder as input (the others are ground truth for 'evaluate')")
+    r.add_argument("--rows", help="only image rows Y0:Y1 (a band, for quick trials)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_solver_options(r)
+
+    e = sub.add_parser("evaluate", help="PSNR/SSIM/MAE of a reconstruction against ground-truth views")
+    e.add_argument("output", help="folder written by 'lfcl reconstruct'")
+    e.add_argument("truth", help="folder of ground-truth views (the full row)")
+    e.add_argument("--border", type=int, default=0, help="crop this many pixels at each image edge")
+    e.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+
+    sub.add_parser("devices", help="list OpenCL platforms and devices")
+
+    d = sub.add_parser("demo", help="make a synthetic row of views, reconstruct it, evaluate it")
+    d.add_argument("folder", nargs="?", default="lfcl-demo", help="where to write (default ./lfcl-demo)")
+    d.add_argument("--rate", type=_positive_int, default=4)
+    d.add_argument("--backend", choices=["opencl", "numpy"])
+    d.add_argument("--device")
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    args = build_parser().parse_args(argv)
+    from .epi import DisparityRangeError
+    from .io import InputError
+
+    try:
+        if args.command == "reconstruct":
+            return cmd_reconstruct(args)
+        if args.command == "evaluate":
+            return cmd_evaluate(args)
+        if args.command == "devices":
+            return cmd_devices(args)
+        if args.command == "demo":
+            return cmd_demo(args)
+    except (UserError, InputError, DisparityRangeError) as exc:
+        return _fail(str(exc))
+    except KeyboardInterrupt:
+        print("lfcl: interrupted; files already complete were kept, no partial files were left", file=sys.stderr)
+        return 130
+    except ValueError as exc:  # parameter validation in the library
+        return _fail(str(exc))
+    except RuntimeError as exc:
+        if "OpenCL" in str(exc) or "device" in str(exc).lower():
+            return _fail(str(exc))
+        raise
+    return 1
+
+
+def _check_output_folder(out: Path, input_dir: Path) -> None:
+    if out.resolve() == input_dir.resolve():
+        raise UserError(f"{out}: the output folder is the input folder; choose another -o")
+    if out.exists() and not out.is_dir():
+        raise UserError(f"{out}: exists and is not a folder")
+    if out.is_dir():
+        entries = [e for e in out.iterdir() if not e.name.startswith(".")]
+        if entries and not (out / MANIFEST).is_file():
+            raise UserError(
+                f"{out}: the folder holds other files ({len(entries)} entries) and is not an lfcl output;"
+                " choose an empty or new folder"
+            )
+
+
+def _parse_rows(text: Optional[str], height: int) -> slice:
+    if not text:
+        return slice(0, height)
+    try:
+        a, b = text.split(":")
+        y0, y1 = int(a or 0), int(b or height)
+    except ValueError:
+        raise UserError(f"--rows {text!r}: expected Y0:Y1, e.g. 200:216")
+    if not 0 <= y0 < y1 <= height:
+        raise UserError(f"--rows {text!r}: outside the image rows 0..{height}")
+    return slice(y0, y1)
+
+
+def cmd_reconstruct(args) -> int:
+    from .api import reconstruct_with_info
+    from .io import hci_disparity_range, output_names, read_folder, write_image
+
+    in_dir, out_dir = Path(args.input), Path(args.output)
+    folder = read_folder(in_dir, every=args.every)
+    _check_output_folder(out_dir, in_dir)
+    views = folder.views
+    rows = _parse_rows(args.rows, views.shape[1])
+    views = views[:, rows]
+    disparity, source = args.disparity, "given (--disparity)"
+    if disparity is None and folder.scheme in ("hci", "numbered"):
+        cfg = hci_disparity_range(in_dir)
+        if cfg is not None:
+            disparity = (cfg[0] * args.every, cfg[1] * args.every)
+            source = f"parameters.cfg (disp_min, disp_max) x {args.every}"
+    progress = not args.quiet and sys.stderr.isatty()
+    result = reconstruct_with_info(
+        views, args.rate, disparity=disparity, backend=args.backend, device=args.device, method=args.method,
+        iterations=args.iterations, precision=args.precision, progress=progress, lambda_max=args.lambda_max,
+        lambda_min=args.lambda_min, schedule=args.schedule, tolerance=args.tolerance, shear=args.shear,
+        fft_size=args.fft_size, scales=args.scales,
+    )
+    if result.disparity_source == "estimated":
+        source = "estimated from the input views"
+    plan = result.plan
+    print(
+        f"lfcl: disparity {result.disparity[0]:+.2f} .. {result.disparity[1]:+.2f} px between input views ({source}); "
+        f"frame J={plan.scales} (K={result.details.get('frame_channels', '-')}, {plan.kernel_size}x{plan.kernel_size}), "
+        f"{plan.dense_step} dense rows per gap, EPI {plan.epi_height}x{plan.epi_width}",
+        file=sys.stderr,
+    )
+    names = output_names(folder, args.rate)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stale = out_dir / MANIFEST
+    if stale.exists():
+        stale.unlink()  # the folder is being rewritten: an old manifest would lie about it
+    records = []
+    from tqdm import tqdm
+
+    for k, name in enumerate(tqdm(names, desc="writing", unit="view", file=sys.stderr, disable=not progress, leave=False)):
+        write_image(out_dir / name, result.views[k])
+        captured = k % args.rate == 0
+        rec = {"file": name, "position": k / args.rate, "captured": captured}
+        if captured:
+            rec["source_file"] = folder.files[k // args.rate].name
+        records.append(rec)
+    manifest = {
+        "lfcl_version": __version__,
+        "input": str(in_dir.resolve()),
+        "every": args.every,
+        "rows": [rows.start, rows.stop],
+        "rate": args.rate,
+        "views": records,
+        "disparity": {"min": result.disparity[0], "max": result.disparity[1], "source": source,
+                      "unit": "px between consecutive input views, positive = content moves toward smaller x"},
+        "frame": {"scales": plan.scales, "channels": result.details.get("frame_channels"),
+                  "kernel_size": plan.kernel_size, "dense_step": plan.dense_step,
+                  "epi_size": [plan.epi_height, plan.epi_width]},
+        "parameters": {"method": result.options.method, "iterations": result.options.iterations,
+                       "lambda_max": result.options.lambda_max, "lambda_min": result.options.lambda_min,
+                       "schedule": result.options.schedule, "tolerance": result.options.tolerance,
+                       "precision": result.precision, "shear": plan.shear, "fft_size": args.fft_size},
+        "backend": result.backend,
+        "device": result.device,
+        "seconds": round(result.seconds, 3),
+        "details": result.details,
+    }
+    tmp = out_dir / f".{MANIFEST}.partial"
+    tmp.write_text(json.dumps(manifest, indent=2, default=float))
+    os.replace(tmp, out_dir / MANIFEST)
+    new = sum(not r["captured"] for r in records)
+    print(
+        f"lfcl: wrote {len(records)} views ({new} new) to {out_dir} in {result.seconds:.1f} s on {result.device}",
+        file=sys.stderr,
+    )
+    return 0
+
+
+def evaluate_folder(out_dir: Path, truth_dir: Path, border: int = 0) -> dict:
+    """Per-view PSNR/SSIM/MAE of the synthesised views of an lfcl output against the truth."""
+    from .io import InputError, read_folder, read_image
+    from .metrics import mae, peak_value, psnr, ssim
+
+    mpath = out_dir / MANIFEST
+    if not mpath.is_file():
+        raise UserError(f"{out_dir}: no {MANIFEST}; give a folder written by 'lfcl reconstruct'")
+    try:
+        manifest = json.loads(mpath.read_text())
+    except json.JSONDecodeError as exc:
+        raise UserError(f"{mpath}: not valid JSON ({exc})")
+    truth = read_folder(truth_dir, load=False)
+    every = int(manifest.get("every", 1))
+    y0, y1 = manifest.get("rows", [0, None])
+    views = []
+    for rec in manifest["views"]:
+        if rec["captured"]:
+            continue
+        index = rec["position"] * every
+        if abs(index - round(index)) > 1e-9:
+            continue  # no ground truth at this position
+        index = int(round(index))
+        if index >= len(truth.files):
+            raise UserError(f"{truth_dir}: has {len(truth.files)} views, the output needs view {index}")
+        est = read_image(out_dir / rec["file"])
+        gt = read_image(truth.files[index])[y0:y1]
+        if est.shape != gt.shape:
+            raise InputError(f"{rec['file']}: size {est.shape} differs from ground truth {truth.files[index].name} {gt.shape}")
+        peak = peak_value(gt.dtype)
+        views.append({"file": rec["file"], "truth": truth.files[index].name, "position": rec["position"],
+                      "psnr": psnr(est, gt, peak, border), "ssim": ssim(est, gt, peak, border),
+                      "mae": mae(est, gt, border)})
+    if not views:
+        raise UserError(f"{out_dir}: no synthesised view has ground truth in {truth_dir} (was --every used?)")
+    p = [v["psnr"] for v in views]
+    return {"views": views, "psnr_mean": float(np.mean(p)), "psnr_min": float(np.min(p)),
+            "ssim_mean": float(np.mean([v["ssim"] for v in views])), "mae_mean": float(np.mean([v["mae"] for v in views])),
+            "peak": peak, "channels": "all colour channels", "border": border}
+
+
+def cmd_evaluate(args) -> int:
+    report = evaluate_folder(Path(args.output), Path(args.truth), args.border)
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    print(f"{'view':<40} {'truth':<40} {'PSNR dB':>8} {'SSIM':>7} {'MAE':>8}")
+    for v in report["views"]:
+        print(f"{v['file']:<40} {v['truth']:<40} {v['psnr']:8.2f} {v['ssim']:7.4f} {v['mae']:8.3f}")
+    print(
+        f"PSNR mean {report['psnr_mean']:.2f} dB, min {report['psnr_min']:.2f} dB over {len(report['views'])} views "
+        f"(RGB, peak {report['peak']:g}, border {report['border']} px); SSIM mean {report['ssim_mean']:.4f}; "
+        f"MAE mean {report['mae_mean']:.3f}"
+    )
+    return 0
+
+
+def cmd_devices(args) -> int:
+    from .device import list_devices
+
+    text = list_devices()
+    print(text)
+    return 0
+
+
+def cmd_demo(args) -> int:
+    from .io import write_image
+    from .synthetic import make_scene
+
+    root = Path(args.folder)
+    full, out = root / "full", root / "dense"
+    if root.is_dir() and any(e.name not in ("full", "dense") for e in root.iterdir()):
+        raise UserError(f"{root}: holds other files; give a new folder for the demo")
+    full.mkdir(parents=True, exist_ok=True)
+    rate = args.rate
+    scene = make_scene(height=96, width=192, disparities=(0.0, 1.0, 2.0), seed=1)
+    n_inputs = 5
+    positions = np.arange((n_inputs - 1) * rate + 1) / rate
+    for k, p in enumerate(positions):
+        write_image(full / f"{k + 1:04d}.png", np.rint(scene.render(p) * 255).astype(np.uint8))
+    print(f"lfcl demo: wrote {len(positions)} synthetic views to {full} (layers at 0, 1, 2 px per view step)", file=sys.stderr)
+    argv = ["reconstruct", str(full), "-o", str(out), "--rate", str(rate), "--every", str(rate)]
+    if args.backend:
+        argv += ["--backend", args.backend]
+    if args.device:
+        argv += ["--device", args.device]
+    start = time.perf_counter()
+    status = main(argv)
+    if status:
+        return status
+    report = evaluate_folder(out, full)
+    from .baselines import blend
+    from .metrics import psnr
+    from .io import read_folder
+
+    truth = read_folder(full).views
+    blended = blend(truth[::rate], rate)
+    left = [k for k in range(len(truth)) if k % rate]
+    blend_psnr = float(np.mean([psnr(blended[k], truth[k]) for k in left]))
+    print(f"lfcl demo: PSNR mean {report['psnr_mean']:.2f} dB (min {report['psnr_min']:.2f}) over {len(left)} "
+          f"synthesised views; linear blending {blend_psnr:.2f} dB; {time.perf_counter() - start:.1f} s")
+    print(f"lfcl demo: views in {out}, manifest {out / MANIFEST}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,136 @@
+"""OpenCL device selection, the pyopencl way.
+
+``get_queue(device)`` accepts None (honour ``PYOPENCL_CTX``, else the first GPU, else a CPU
+device), a string (an index pair ``"0:1"`` like ``PYOPENCL_CTX``, or a case-insensitive
+substring of the platform or device name), a ``cl.Device``, a ``cl.Context`` or a
+``cl.CommandQueue``.  It never prompts.  Queues are cached per context so programs and plans
+built for one stay valid.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Optional
+
+__all__ = ["get_queue", "list_devices", "NoOpenCLError", "device_label", "has_fp64"]
+
+_INSTALL_HINT = (
+    "no OpenCL platform found. Install one: 'pip install \"pyopencl[pocl]\"' brings PoCL, a CPU "
+    "device (it pairs only with the pyopencl wheel). For a GPU install its vendor driver; if a driver "
+    "is installed but not found, check OCL_ICD_VENDORS / /etc/OpenCL/vendors (PLATFORM_NOT_FOUND_KHR "
+    "means the ICD loader found no platform). Or use --backend numpy."
+)
+
+
+class NoOpenCLError(RuntimeError):
+    """No usable OpenCL platform or device."""
+
+
+_QUEUES: dict = {}
+
+
+def _cl():
+    import pyopencl as cl
+
+    return cl
+
+
+def _platforms():
+    cl = _cl()
+    try:
+        platforms = cl.get_platforms()
+    except cl.Error as exc:  # PLATFORM_NOT_FOUND_KHR
+        raise NoOpenCLError(_INSTALL_HINT) from exc
+    if not platforms:
+        raise NoOpenCLError(_INSTALL_HINT)
+    return platforms
+
+
+def _all_devices():
+    out = []
+    for pi, p in enumerate(_platforms()):
+        try:
+            devices = p.get_devices()
+        except _cl().Error:
+            devices = []
+        for di, d in enumerate(devices):
+            out.append((pi, di, p, d))
+    return out
+
+
+def _select(spec: Optional[str]):
+    cl = _cl()
+    devices = _all_devices()
+    if not devices:
+        raise NoOpenCLError(_INSTALL_HINT)
+    if spec is None:
+        gpus = [d for d in devices if d[3].type & cl.device_type.GPU]
+        return (gpus or devices)[0][3]
+    text = spec.strip()
+    parts = text.split(":")
+    if all(p.isdigit() for p in parts) and 1 <= len(parts) <= 2:
+        pi = int(parts[0])
+        di = int(parts[1]) if len(parts) == 2 else 0
+        for p_i, d_i, _, d in devices:
+            if p_i == pi and d_i == di:
+                return d
+        raise NoOpenCLError(f"device {text!r}: no such platform:device index; see 'lfcl devices'")
+    needle = text.lower()
+    for _, _, p, d in devices:
+        if needle in d.name.lower() or needle in p.name.lower():
+            return d
+    raise NoOpenCLError(f"device {text!r}: no platform or device name contains it; see 'lfcl devices'")
+
+
+def get_queue(device: Any = None):
+    """Return a ``cl.CommandQueue`` for the requested device (see module docstring)."""
+    cl = _cl()
+    if isinstance(device, cl.CommandQueue):
+        return device
+    if isinstance(device, cl.Context):
+        key = ("ctx", device.int_ptr)
+        if key not in _QUEUES:
+            _QUEUES[key] = cl.CommandQueue(device)
+        return _QUEUES[key]
+    if isinstance(device, cl.Device):
+        dev = device
+    elif device is None or isinstance(device, str):
+        spec = device if device is not None else os.environ.get("PYOPENCL_CTX") or None
+        dev = _select(spec)
+    else:
+        raise TypeError(f"device must be None, a str, cl.Device, cl.Context or cl.CommandQueue, got {type(device).__name__}")
+    key = ("dev", dev.int_ptr)
+    if key not in _QUEUES:
+        ctx = cl.Context([dev])
+        _QUEUES[key] = cl.CommandQueue(ctx)
+    return _QUEUES[key]
+
+
+def has_fp64(device) -> bool:
+    """Whether the device supports double precision."""
+    return bool(device.double_fp_config) or "cl_khr_fp64" in device.extensions
+
+
+def device_label(device) -> str:
+    """'platform / device / driver' for reports."""
+    return f"{device.platform.name.strip()} / {device.name.strip()} / {device.driver_version.strip()}"
+
+
+def list_devices() -> str:
+    """A table of the OpenCL platforms and devices, for ``lfcl devices``."""
+    cl = _cl()
+    lines = []
+    for pi, p in enumerate(_platforms()):
+        lines.append(f"platform {pi}: {p.name.strip()} ({p.version.strip()})")
+        try:
+            devices = p.get_devices()
+        except cl.Error:
+            devices = []
+        for di, d in enumerate(devices):
+            kind = cl.device_type.to_string(d.type)
+            lines.append(
+                f"  {pi}:{di}  {d.name.strip()}  [{kind}]  {d.global_mem_size / 2**30:.1f} GiB, "
+                f"{d.max_compute_units} compute units, fp64 {'yes' if has_fp64(d) else 'no'}, "
+                f"driver {d.driver_version.strip()}"
+            )
+    return "\n".join(lines)

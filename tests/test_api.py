@@ -1,0 +1,89 @@
+import numpy as np
+import pytest
+
+import lfcl
+from lfcl.baselines import blend
+from lfcl.metrics import psnr
+from lfcl.synthetic import make_scene
+
+
+def _scene_views(rate, n=4, disparities=(0.0, 1.5, 3.0), height=16, width=80, seed=5):
+    scene = make_scene(height=height, width=width, disparities=disparities, seed=seed)
+    truth = scene.views(np.arange((n - 1) * rate + 1) / rate)
+    return truth[::rate], truth
+
+
+def _left_out_psnr(views, truth, rate):
+    return np.mean([psnr(views[k], truth[k], 1.0) for k in range(len(truth)) if k % rate])
+
+
+@pytest.fixture(scope="module")
+def synthetic_x4():
+    inputs, truth = _scene_views(4)
+    return inputs, truth
+
+
+def test_reconstruct_beats_blending_with_the_right_sign_and_loses_with_the_wrong_one(synthetic_x4):
+    inputs, truth = synthetic_x4
+    right = lfcl.reconstruct(inputs, 4, disparity=(0.0, 3.0), backend="numpy")
+    wrong = lfcl.reconstruct(inputs, 4, disparity=(-3.0, 0.0), backend="numpy")
+    base = _left_out_psnr(blend(inputs, 4), truth, 4)
+    good = _left_out_psnr(right, truth, 4)
+    bad = _left_out_psnr(wrong, truth, 4)
+    assert good > base + 2.0
+    assert bad < base  # a flipped disparity sign drops quality below plain blending
+    assert right.shape == truth.shape and right.dtype == np.float32
+
+
+def test_captured_views_come_back_unchanged_in_the_input_dtype():
+    inputs, _ = _scene_views(2, height=8, width=64)
+    for dtype, peak in ((np.uint8, 255), (np.uint16, 65535)):
+        arr = np.rint(inputs * peak).astype(dtype)
+        out = lfcl.reconstruct(arr, 2, disparity=(0, 3), backend="numpy", iterations=5)
+        assert out.dtype == dtype and out.shape == (7,) + arr.shape[1:]
+        np.testing.assert_array_equal(out[::2], arr)
+    grey = lfcl.reconstruct(inputs[..., 0], 2, disparity=(0, 3), backend="numpy", iterations=5)
+    assert grey.shape == (7, 8, 64, 1)
+
+
+def test_rate_one_returns_the_input():
+    inputs, _ = _scene_views(2, height=8, width=64)
+    out = lfcl.reconstruct(inputs, 1, disparity=(0, 3), backend="numpy")
+    np.testing.assert_array_equal(out, inputs)
+
+
+def test_disparity_is_estimated_when_omitted(synthetic_x4):
+    inputs, truth = synthetic_x4
+    result = lfcl.reconstruct_with_info(inputs, 4, backend="numpy", iterations=10)
+    assert result.disparity_source == "estimated"
+    lo, hi = result.disparity
+    assert lo <= 0.0 + 0.3 and hi >= 3.0 - 0.3 and hi - lo < 6
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        (dict(rate=0), "rate"),
+        (dict(rate=2, disparity=(3, 1)), "reversed"),
+        (dict(rate=2, disparity=(-50, 50)), "at most 6 scales"),
+        (dict(rate=2, precision="float16"), "precision"),
+        (dict(rate=2, method="admm"), "method"),
+        (dict(rate=2, backend="cuda"), "backend"),
+    ],
+)
+def test_bad_parameters_get_clear_errors(kwargs, match):
+    inputs, _ = _scene_views(2, height=8, width=64)
+    with pytest.raises(ValueError, match=match):
+        lfcl.reconstruct(inputs, **{"disparity": (0, 1), "backend": "numpy", **kwargs})
+
+
+def test_bad_views_get_clear_errors():
+    inputs, _ = _scene_views(2, height=8, width=64)
+    with pytest.raises(ValueError, match="at least 2 views"):
+        lfcl.reconstruct(inputs[:1], 2, disparity=(0, 1), backend="numpy")
+    bad = inputs.copy()
+    bad[1, 3, 4, 0] = np.nan
+    with pytest.raises(ValueError, match="NaN/Inf .* view 1, row 3, column 4"):
+        lfcl.reconstruct(bad, 2, disparity=(0, 1), backend="numpy")
+    with pytest.raises(ValueError, match="shape"):
+        lfcl.reconstruct(np.zeros((3, 4)), 2, disparity=(0, 1), backend="numpy")

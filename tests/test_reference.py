@@ -1,0 +1,86 @@
+import numpy as np
+import pytest
+
+from lfcl.epi import plan_epis, sample_rows
+from lfcl.reference import SolverOptions, solve, threshold_levels
+from lfcl.shearlets import frame_spectra
+from lfcl.synthetic import make_scene
+
+
+@pytest.fixture(scope="module")
+def epi_problem():
+    """Pre-sheared EPIs of a 3-layer synthetic scene (disparities 0..3 px between inputs, D = 4)."""
+    scene = make_scene(height=6, width=96, disparities=(0.0, 1.5, 3.0), channels=1, seed=2)
+    rate = 4
+    truth_views = scene.views(np.arange(0, 4 + 1e-9, 1 / rate))  # dense row, 17 views
+    plan = plan_epis(5, 96, rate, 0.0, 3.0)
+    assert plan.dense_step == 4
+    rows = truth_views[:, :, :, 0].transpose(1, 0, 2)  # (H, views, W): one EPI per image row
+    dense = sample_rows(rows, np.repeat(plan.pre_shear_positions()[:1], len(truth_views), 0))
+    truth = np.zeros((rows.shape[0], plan.epi_height, plan.epi_width), np.float32)
+    truth[:, plan.top : plan.top + plan.dense_rows] = dense
+    mask = plan.mask()
+    data = truth * mask
+    spectra = frame_spectra(plan.scales, (plan.epi_height, plan.epi_width))
+    sl = (slice(None), slice(plan.top, plan.top + plan.dense_rows), slice(plan.epi_width // 2 - 40, plan.epi_width // 2 + 40))
+    return data, mask, spectra, truth, plan, sl
+
+
+def _psnr(a, b):
+    return 10 * np.log10(1.0 / np.mean((a - b) ** 2))
+
+
+def _linear(data, plan):
+    out = np.zeros_like(data)
+    known = plan.known_rows
+    for r in range(plan.dense_rows):
+        t = r / plan.dense_step
+        i = min(int(t), plan.n_views - 2)
+        w = t - i
+        out[:, plan.top + r] = (1 - w) * data[:, known[i]] + w * data[:, known[i + 1]]
+    return out
+
+
+def test_thresholds_follow_the_schedule():
+    lin = threshold_levels(SolverOptions(iterations=5))
+    np.testing.assert_allclose(lin, [2, 1.505, 1.01, 0.515, 0.02])
+    exp = threshold_levels(SolverOptions(iterations=3, schedule="exponential"))
+    np.testing.assert_allclose(exp, [2, 0.2, 0.02])
+
+
+def test_dore_and_iht_beat_linear_interpolation(epi_problem):
+    data, mask, spectra, truth, plan, sl = epi_problem
+    lin = _psnr(_linear(data, plan)[sl], truth[sl])
+    dore = _psnr(solve(data, mask, spectra, SolverOptions(iterations=30))[sl], truth[sl])
+    iht = _psnr(solve(data, mask, spectra, SolverOptions(method="iht", iterations=100))[sl], truth[sl])
+    dore10 = _psnr(solve(data, mask, spectra, SolverOptions(iterations=10))[sl], truth[sl])
+    assert dore > lin + 2 and iht > lin + 0.5
+    # METHOD: DORE with 10 iterations roughly matches plain IHT with 100
+    assert dore10 > iht - 2.0
+
+
+def test_float32_matches_float64(epi_problem):
+    data, mask, spectra, truth, plan, sl = epi_problem
+    f32 = solve(data, mask, spectra, SolverOptions(iterations=15), precision="float32")
+    f64 = solve(data, mask, spectra, SolverOptions(iterations=15), precision="float64")
+    assert f32.dtype == np.float32 and f64.dtype == np.float64
+    # hard thresholding is discontinuous: a coefficient near tau can flip; the bulk agrees to 1e-4
+    assert np.median(np.abs(f32 - f64)) < 1e-5
+    assert np.abs(f32 - f64).max() < 1e-2
+
+
+def test_known_rows_are_honoured_and_tolerance_stops_early(epi_problem):
+    data, mask, spectra, truth, plan, sl = epi_problem
+    count = []
+    solve(data, mask, spectra, SolverOptions(iterations=200, tolerance=0.05), callback=lambda i, f: count.append(i))
+    assert len(count) < 100
+    f = solve(data, mask, spectra, SolverOptions(iterations=30))
+    known = plan.known_rows
+    assert np.abs(f[:, known] - data[:, known])[sl[0], :, sl[2]].max() < 0.05
+
+
+def test_bad_options_are_refused():
+    with pytest.raises(ValueError, match="method"):
+        SolverOptions(method="fista")
+    with pytest.raises(ValueError, match="iterations"):
+        SolverOptions(iterations=0)
