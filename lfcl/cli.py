@@ -309,12 +309,12 @@ def cmd_demo(args) -> int:
         raise UserError(f"{root}: holds other files; give a new folder for the demo")
     full.mkdir(parents=True, exist_ok=True)
     rate = args.rate
-    scene = make_scene(height=96, width=192, disparities=(0.0, 1.0, 2.0), seed=1)
+    scene = make_scene(height=96, width=192, disparities=(0.0, 2.0, 4.0), seed=1)
     n_inputs = 5
     positions = np.arange((n_inputs - 1) * rate + 1) / rate
     for k, p in enumerate(positions):
         write_image(full / f"{k + 1:04d}.png", np.rint(scene.render(p) * 255).astype(np.uint8))
-    print(f"lfcl demo: wrote {len(positions)} synthetic views to {full} (layers at 0, 1, 2 px per view step)", file=sys.stderr)
+    print(f"lfcl demo: wrote {len(positions)} synthetic views to {full} (layers at 0, 2, 4 px between the input views)", file=sys.stderr)
     argv = ["reconstruct", str(full), "-o", str(out), "--rate", str(rate), "--every", str(rate)]
     if args.backend:
         argv += ["--backend", args.backend]

@@ -1,0 +1,291 @@
+"""The OpenCL solver engine: the reference IHT / DORE iteration, resident on the device.
+
+Per batch of EPIs everything stays on the device for the whole solve: the data, the
+iterates, the spectrum of the current estimate and the synthesis accumulator.  Per
+iteration and channel k the work is
+
+    c_k = IFFT(X * dec_k)            (filter product fused into the inverse's first pass)
+    S_k = FFT(T_tau_k(c_k))          (thresholding fused into the forward's first load)
+    acc += S_k * rec_k               (multiply-accumulate fused into the forward's last pass)
+
+so memory per EPI is independent of K (one accumulator spectrum, two work planes).  The
+DORE inner products are work-group reductions over the known rows only, and the
+relaxation, the next data step and the history update are one pointwise kernel; nothing
+returns to the host until the batch is done.  Filter spectra are uploaded once per EPI size
+(pre-scaled so that the unnormalised inverse transforms come out right).
+"""
+
+from __future__ import annotations
+
+import weakref
+from typing import Any, Optional
+
+import numpy as np
+
+from .device import device_label, get_queue, has_fp64
+from .epi import EPIPlan
+from .fft import RealFFT2D, get_kernel, real_plan
+from .reference import DORE_EPS, SolverOptions, threshold_levels
+from .shearlets import FrameSpectra
+
+__all__ = ["OpenCLSolver", "DeviceFilters", "device_filters", "solve_on_device"]
+
+REDUCTION_WG = 64
+
+
+def _cl():
+    import pyopencl as cl
+
+    return cl
+
+
+class DeviceFilters:
+    """Frame spectra on the device in the transposed half-spectrum layout, pre-scaled."""
+
+    def __init__(self, context, spectra: FrameSpectra, dtype):
+        cl = _cl()
+        h, w = spectra.shape
+        scale = 1.0 / (h * (w // 2))  # the unnormalised inverse's factor, folded in
+        real = np.dtype(dtype)
+
+        def upload(a: np.ndarray):
+            return cl.Buffer(context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
+                             hostbuf=np.ascontiguousarray(a.astype(real)))
+
+        dec_t = np.transpose(spectra.dec, (0, 2, 1)) * scale
+        rec_t = np.transpose(spectra.rec, (0, 2, 1)) * scale
+        self.channels = spectra.channels
+        plane = (w // 2 + 1) * h
+        self.dec = upload(dec_t)
+        self.rec = upload(rec_t)
+        self.lowpass = upload(dec_t[-1] * np.transpose(spectra.rec[-1]))
+        self.plane = plane
+        self.plane_bytes = plane * real.itemsize
+        self.thresholds_scale = spectra.thresholds_scale
+        self.shape = (h, w)
+
+    def dec_k(self, k: int):
+        """(buffer, element offset) of channel k's analysis filter."""
+        return self.dec, k * self.plane
+
+    def rec_k(self, k: int):
+        return self.rec, k * self.plane
+
+
+_FILTERS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def device_filters(context, spectra: FrameSpectra, dtype) -> DeviceFilters:
+    """Upload (once per context, frame, EPI size, precision) the filter spectra."""
+    per_ctx = _FILTERS.setdefault(context, {})
+    key = (spectra.scales, tuple(spectra.shape), np.dtype(dtype).str)
+    if key not in per_ctx:
+        if len(per_ctx) >= 4:  # keep device memory bounded across many EPI sizes
+            per_ctx.pop(next(iter(per_ctx)))
+        per_ctx[key] = DeviceFilters(context, spectra, dtype)
+    return per_ctx[key]
+
+
+class _Workspace:
+    """Device buffers for a batch of EPIs (allocated once, reused for every batch)."""
+
+    def __init__(self, context, batch: int, shape, dtype):
+        cl = _cl()
+        h, w = shape
+        real = np.dtype(dtype)
+        plane = batch * h * w * real.itemsize
+        spectrum = batch * (w // 2 + 1) * h * 2 * real.itemsize
+        mf = cl.mem_flags.READ_WRITE
+        self.batch = batch
+        self.spectrum = cl.Buffer(context, mf, spectrum)
+        self.acc = cl.Buffer(context, mf, spectrum)
+        self.work = [cl.Buffer(context, mf, plane) for _ in range(2)]
+        self.g = cl.Buffer(context, mf, plane)
+        self.x = cl.Buffer(context, mf, plane)
+        self.f = [cl.Buffer(context, mf, plane) for _ in range(4)]  # f, f1, f2, f_new (rotated)
+        self.beta = cl.Buffer(context, mf, max(2 * batch * real.itemsize, 16))
+        self.norms = cl.Buffer(context, mf, max(2 * batch * real.itemsize, 16))
+        self.row_mask = cl.Buffer(context, mf, h * real.itemsize)
+        self.bytes = 2 * spectrum + 8 * plane
+
+
+def bytes_per_epi(shape, dtype) -> int:
+    """Device memory one EPI of the batch needs (without the filters)."""
+    h, w = shape
+    item = np.dtype(dtype).itemsize
+    return 2 * (w // 2 + 1) * h * 2 * item + 8 * h * w * item
+
+
+def solve_on_device(queue, data: np.ndarray, row_mask: np.ndarray, known_rows: np.ndarray,
+                    spectra: FrameSpectra, options: SolverOptions = SolverOptions(), *,
+                    precision: str = "float32", batch: Optional[int] = None, callback=None) -> np.ndarray:
+    """Inpaint EPIs (B, H, W) with a per-row mask on an OpenCL queue; returns (B, H, W)."""
+    engine = _Engine(queue, spectra, options, precision, row_mask, known_rows)
+    return engine.solve(np.asarray(data), batch=batch, callback=callback)
+
+
+class _Engine:
+    def __init__(self, queue, spectra: FrameSpectra, options: SolverOptions, precision: str,
+                 row_mask: np.ndarray, known_rows: np.ndarray):
+        if precision not in ("float32", "float64"):
+            raise ValueError(f"precision must be 'float32' or 'float64', got {precision!r}")
+        self.queue = queue
+        ctx = queue.context
+        self.real = np.dtype(np.float32 if precision == "float32" else np.float64)
+        if self.real == np.float64 and not has_fp64(queue.device):
+            raise ValueError(f"device {queue.device.name.strip()} has no float64 support; use precision='float32'")
+        h, w = spectra.shape
+        if w % 2:
+            raise ValueError(f"the OpenCL engine needs an even EPI width, got {w}")
+        self.shape = (h, w)
+        self.options = options
+        self.fft: RealFFT2D = real_plan(ctx, (h, w), self.real)
+        self.filters = device_filters(ctx, spectra, self.real)
+        defines = (f"WG={REDUCTION_WG}",) + (("ACC_DOUBLE",) if has_fp64(queue.device) else ())
+        self.k_data = get_kernel(ctx, "solver.cl", self.real, "data_step", defines)
+        self.k_beta = get_kernel(ctx, "solver.cl", self.real, "dore_beta", defines)
+        self.k_update = get_kernel(ctx, "solver.cl", self.real, "dore_update", defines)
+        self.k_norms = get_kernel(ctx, "solver.cl", self.real, "change_norms", defines)
+        self.row_mask = np.ascontiguousarray(row_mask, dtype=self.real).ravel()
+        if self.row_mask.size != h:
+            raise ValueError(f"row mask has {self.row_mask.size} rows, EPI has {h}")
+        known = np.asarray(known_rows)
+        steps = np.diff(known)
+        if known.size < 1 or (known.size > 1 and not np.all(steps == steps[0])):
+            raise ValueError("known rows must be evenly spaced")
+        self.top = int(known[0])
+        self.step = int(steps[0]) if known.size > 1 else 1
+        self.known = int(known.size)
+        self.levels = threshold_levels(options)
+        self.alpha = self.real.type(options.relaxation)
+        self._workspace: Optional[_Workspace] = None
+
+    def default_batch(self) -> int:
+        dev = self.queue.device
+        per = bytes_per_epi(self.shape, self.real)
+        cl = _cl()
+        if dev.type & cl.device_type.GPU:
+            budget = 0.5 * dev.global_mem_size - 2 * self.filters.plane_bytes * self.filters.channels
+            return int(max(1, min(256, budget // per)))
+        # CPU: a few EPIs per batch keep the working set in the caches
+        return int(max(1, min(8, (4 << 20) // per)))
+
+    def _ensure_workspace(self, batch: int) -> _Workspace:
+        if self._workspace is None or self._workspace.batch < batch:
+            ws = _Workspace(self.queue.context, batch, self.shape, self.real)
+            _cl().enqueue_copy(self.queue, ws.row_mask, self.row_mask)
+            self._workspace = ws
+        return self._workspace
+
+    def solve(self, data: np.ndarray, batch: Optional[int] = None, callback=None) -> np.ndarray:
+        if data.ndim == 2:
+            data = data[None]
+        if data.shape[1:] != self.shape:
+            raise ValueError(f"EPI shape {data.shape[1:]} does not match the plan {self.shape}")
+        batch = int(batch or self.default_batch())
+        out = np.empty(data.shape, dtype=self.real)
+        for s in range(0, data.shape[0], batch):
+            chunk = np.ascontiguousarray(data[s : s + batch], dtype=self.real)
+            self.enqueue(chunk, callback=callback)
+            out[s : s + len(chunk)] = self.fetch(len(chunk))
+        return out
+
+    # -- the iteration, enqueued without host round trips ------------------------------------
+    def enqueue(self, chunk: np.ndarray, callback=None) -> None:
+        cl = _cl()
+        q = self.queue
+        b = chunk.shape[0]
+        ws = self._ensure_workspace(b)
+        h, w = self.shape
+        fft = self.fft
+        real = self.real.type
+        # the host array must outlive the non-blocking upload: keep it until fetch()
+        self._upload = np.ascontiguousarray(chunk * self.row_mask[None, :, None], dtype=self.real)
+        cl.enqueue_copy(q, ws.g, self._upload, is_blocking=False)
+        gsize = (w, h, b)
+        f, f1, f2, f_new = ws.f
+        # f0 = low-pass(g): analysis + synthesis with the low-pass channel only
+        cl.enqueue_copy(q, ws.x, ws.g, byte_count=b * h * w * self.real.itemsize)
+        fft.forward(q, ws.x, ws.work[0], ws.spectrum, b)
+        res = fft.inverse(q, ws.spectrum, ws.work[0], ws.work[1], b, filt=(self.filters.lowpass, 0))
+        nbytes = b * h * w * self.real.itemsize
+        for dst in (f, f1, f2):
+            cl.enqueue_copy(q, dst, res, byte_count=nbytes)
+        self.k_data(q, gsize, None, f, ws.g, ws.row_mask, ws.x, self.alpha)
+        dore = self.options.method == "dore"
+        if not dore:
+            cl.enqueue_fill_buffer(q, ws.beta, np.zeros(1, self.real), 0, 2 * b * self.real.itemsize)
+        scale = self.filters.thresholds_scale
+        tolerance = self.options.tolerance
+        for i, level in enumerate(self.levels):
+            fft.forward(q, ws.x, ws.work[0], ws.spectrum, b)
+            for k in range(self.filters.channels):
+                coeff = fft.inverse(q, ws.spectrum, ws.work[0], ws.work[1], b, filt=self.filters.dec_k(k))
+                other = ws.work[1] if coeff is ws.work[0] else ws.work[0]
+                fft.forward(q, coeff, other, ws.acc, b, tau=float(level * scale[k]),
+                            filt=self.filters.rec_k(k), accumulate=k > 0)
+            f_hat = fft.inverse(q, ws.acc, ws.work[0], ws.work[1], b)
+            if dore:
+                for stage in (1, 2):
+                    self.k_beta(q, (b * REDUCTION_WG,), (REDUCTION_WG,), f_hat, f1, f2, ws.g, ws.beta,
+                                np.int32(h), np.int32(w), np.int32(self.top), np.int32(self.step),
+                                np.int32(self.known), np.int32(stage), real(DORE_EPS))
+            self.k_update(q, gsize, None, f_hat, f1, f2, ws.beta, ws.g, ws.row_mask, f_new, ws.x, self.alpha)
+            converged = False
+            if tolerance > 0:
+                self.k_norms(q, (b * REDUCTION_WG,), (REDUCTION_WG,), f_new, f, ws.norms, np.int32(h * w))
+                norms = np.empty(2 * b, self.real)
+                cl.enqueue_copy(q, norms, ws.norms)
+                change = np.sqrt(norms[0::2] / np.maximum(norms[1::2], 1e-30))
+                converged = bool(np.all(change < tolerance))
+            # history: f2 <- f1, f1 <- f, f <- f_new (the old f2 becomes the next target)
+            f, f1, f2, f_new = f_new, f, f1, f2
+            if callback is not None:
+                cb = np.empty((b, h, w), self.real)
+                cl.enqueue_copy(q, cb, f)
+                callback(i, cb)
+            if converged:
+                break
+        self._result = f
+
+    def fetch(self, b: int) -> np.ndarray:
+        h, w = self.shape
+        out = np.empty((b, h, w), self.real)
+        _cl().enqueue_copy(self.queue, out, self._result)
+        return out
+
+
+class OpenCLSolver:
+    """The API's OpenCL backend: one engine per EPI plan, queue chosen the pyopencl way."""
+
+    name = "opencl"
+    arrays_per_epi = 12
+
+    def __init__(self, plan: EPIPlan, options: SolverOptions, precision: str, device: Any = None):
+        self.queue = get_queue(device)
+        self.device_name = device_label(self.queue.device)
+        self.plan = plan
+        self.options = options
+        self.precision = precision
+        if precision == "float64" and not has_fp64(self.queue.device):
+            raise ValueError(f"device {self.queue.device.name.strip()} has no float64 support; use float32")
+        if plan.epi_width % 2:
+            raise ValueError(f"the OpenCL engine needs an even EPI width, got {plan.epi_width}")
+        self._engine: Optional[_Engine] = None
+        self._build_seconds = 0.0
+
+    def _engine_for(self, spectra: FrameSpectra) -> _Engine:
+        if self._engine is None:
+            import time
+
+            t0 = time.perf_counter()
+            mask = self.plan.mask()[:, 0]
+            self._engine = _Engine(self.queue, spectra, self.options, self.precision, mask, self.plan.known_rows)
+            self._build_seconds = time.perf_counter() - t0
+        return self._engine
+
+    def solve(self, data: np.ndarray, spectra: FrameSpectra) -> np.ndarray:
+        return self._engine_for(spectra).solve(data)
+
+    def details(self) -> dict:
+        return {"setup_seconds": round(self._build_seconds, 3)}
