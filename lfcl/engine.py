@@ -1,8 +1,9 @@
 """The OpenCL solver engine: the reference IHT / DORE iteration, resident on the device.
 
 Per batch of EPIs everything stays on the device for the whole solve: the data, the
-iterates, the spectrum of the current estimate and the synthesis accumulator.  Per
-iteration and channel k the work is
+iterates, the spectrum of the current estimate and the synthesis accumulator.  EPIs go in
+pairs (EPI 2p is the real, 2p + 1 the imaginary part of one complex transform: the frame's
+filters are real and even, so this is exact).  Per iteration and channel k the work is
 
     c_k = IFFT(X * dec_k)            (filter product fused into the inverse's first pass)
     S_k = FFT(T_tau_k(c_k))          (thresholding fused into the forward's first load)
@@ -24,7 +25,7 @@ import numpy as np
 
 from .device import device_label, get_queue, has_fp64
 from .epi import EPIPlan
-from .fft import RealFFT2D, get_kernel, real_plan
+from .fft import PairFFT2D, get_kernel, pair_plan
 from .reference import DORE_EPS, SolverOptions, threshold_levels
 from .shearlets import FrameSpectra
 
@@ -39,26 +40,34 @@ def _cl():
     return cl
 
 
+def full_spectrum(half: np.ndarray, width: int) -> np.ndarray:
+    """Complete real-even half spectra (..., H, W // 2 + 1) to (..., H, W) by symmetry."""
+    h = half.shape[-2]
+    rest = np.arange(half.shape[-1], width)
+    mirrored = half[..., (-np.arange(h)) % h, :][..., width - rest]
+    return np.concatenate([half, mirrored], axis=-1)
+
+
 class DeviceFilters:
-    """Frame spectra on the device in the transposed half-spectrum layout, pre-scaled."""
+    """Frame spectra on the device: full real planes in the transposed (W, H) layout, pre-scaled."""
 
     def __init__(self, context, spectra: FrameSpectra, dtype):
         cl = _cl()
         h, w = spectra.shape
-        scale = 1.0 / (h * (w // 2))  # the unnormalised inverse's factor, folded in
+        scale = 1.0 / (h * w)  # the unnormalised inverse's factor, folded in
         real = np.dtype(dtype)
 
         def upload(a: np.ndarray):
             return cl.Buffer(context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
                              hostbuf=np.ascontiguousarray(a.astype(real)))
 
-        dec_t = np.transpose(spectra.dec, (0, 2, 1)) * scale
-        rec_t = np.transpose(spectra.rec, (0, 2, 1)) * scale
+        dec_t = np.transpose(full_spectrum(spectra.dec, w), (0, 2, 1)) * scale
+        rec_t = np.transpose(full_spectrum(spectra.rec, w), (0, 2, 1)) * scale
         self.channels = spectra.channels
-        plane = (w // 2 + 1) * h
+        plane = w * h
         self.dec = upload(dec_t)
         self.rec = upload(rec_t)
-        self.lowpass = upload(dec_t[-1] * np.transpose(spectra.rec[-1]))
+        self.lowpass = upload(dec_t[-1] * rec_t[-1] / scale)
         self.plane = plane
         self.plane_bytes = plane * real.itemsize
         self.thresholds_scale = spectra.thresholds_scale
@@ -87,14 +96,14 @@ def device_filters(context, spectra: FrameSpectra, dtype) -> DeviceFilters:
 
 
 class _Workspace:
-    """Device buffers for a batch of EPIs (allocated once, reused for every batch)."""
+    """Device buffers for a batch of EPIs (allocated once, reused for every batch; batch even)."""
 
     def __init__(self, context, batch: int, shape, dtype):
         cl = _cl()
         h, w = shape
         real = np.dtype(dtype)
         plane = batch * h * w * real.itemsize
-        spectrum = batch * (w // 2 + 1) * h * 2 * real.itemsize
+        spectrum = plane  # batch / 2 planar complex (W, H) spectra
         mf = cl.mem_flags.READ_WRITE
         self.batch = batch
         self.spectrum = cl.Buffer(context, mf, spectrum)
@@ -110,10 +119,9 @@ class _Workspace:
 
 
 def bytes_per_epi(shape, dtype) -> int:
-    """Device memory one EPI of the batch needs (without the filters)."""
+    """Device memory one EPI of the batch needs (without the filters): 10 planes."""
     h, w = shape
-    item = np.dtype(dtype).itemsize
-    return 2 * (w // 2 + 1) * h * 2 * item + 8 * h * w * item
+    return 10 * h * w * np.dtype(dtype).itemsize
 
 
 def solve_on_device(queue, data: np.ndarray, row_mask: np.ndarray, known_rows: np.ndarray,
@@ -135,11 +143,9 @@ class _Engine:
         if self.real == np.float64 and not has_fp64(queue.device):
             raise ValueError(f"device {queue.device.name.strip()} has no float64 support; use precision='float32'")
         h, w = spectra.shape
-        if w % 2:
-            raise ValueError(f"the OpenCL engine needs an even EPI width, got {w}")
         self.shape = (h, w)
         self.options = options
-        self.fft: RealFFT2D = real_plan(ctx, (h, w), self.real)
+        self.fft: PairFFT2D = pair_plan(ctx, (h, w), self.real)
         self.filters = device_filters(ctx, spectra, self.real)
         defines = (f"WG={REDUCTION_WG}",) + (("ACC_DOUBLE",) if has_fp64(queue.device) else ())
         self.k_data = get_kernel(ctx, "solver.cl", self.real, "data_step", defines)
@@ -166,9 +172,10 @@ class _Engine:
         cl = _cl()
         if dev.type & cl.device_type.GPU:
             budget = 0.5 * dev.global_mem_size - 2 * self.filters.plane_bytes * self.filters.channels
-            return int(max(1, min(256, budget // per)))
-        # CPU: a few EPIs per batch keep the working set in the caches
-        return int(max(1, min(8, (4 << 20) // per)))
+            return int(max(2, min(256, budget // per))) // 2 * 2
+        # CPU: enough EPIs per batch to amortise kernel launches (~20 us each on PoCL), while
+        # the working set stays well inside main memory bandwidth's sweet spot
+        return int(max(2, min(64, (64 << 20) // per))) // 2 * 2
 
     def _ensure_workspace(self, batch: int) -> _Workspace:
         if self._workspace is None or self._workspace.batch < batch:
@@ -183,11 +190,15 @@ class _Engine:
         if data.shape[1:] != self.shape:
             raise ValueError(f"EPI shape {data.shape[1:]} does not match the plan {self.shape}")
         batch = int(batch or self.default_batch())
+        batch += batch % 2  # EPIs go in pairs
         out = np.empty(data.shape, dtype=self.real)
         for s in range(0, data.shape[0], batch):
-            chunk = np.ascontiguousarray(data[s : s + batch], dtype=self.real)
-            self.enqueue(chunk, callback=callback)
-            out[s : s + len(chunk)] = self.fetch(len(chunk))
+            chunk = data[s : s + batch]
+            n = len(chunk)
+            if n % 2:  # pad with an empty EPI: it stays zero
+                chunk = np.concatenate([chunk, np.zeros((1,) + self.shape, chunk.dtype)])
+            self.enqueue(np.ascontiguousarray(chunk, dtype=self.real), callback=callback)
+            out[s : s + n] = self.fetch(len(chunk))[:n]
         return out
 
     # -- the iteration, enqueued without host round trips ------------------------------------
@@ -205,9 +216,10 @@ class _Engine:
         gsize = (w, h, b)
         f, f1, f2, f_new = ws.f
         # f0 = low-pass(g): analysis + synthesis with the low-pass channel only
+        pairs = b // 2
         cl.enqueue_copy(q, ws.x, ws.g, byte_count=b * h * w * self.real.itemsize)
-        fft.forward(q, ws.x, ws.work[0], ws.spectrum, b)
-        res = fft.inverse(q, ws.spectrum, ws.work[0], ws.work[1], b, filt=(self.filters.lowpass, 0))
+        fft.forward(q, ws.x, ws.work[0], pairs, out=ws.spectrum)
+        res = fft.inverse(q, ws.spectrum, ws.work[0], ws.work[1], pairs, load_filter=(self.filters.lowpass, 0))
         nbytes = b * h * w * self.real.itemsize
         for dst in (f, f1, f2):
             cl.enqueue_copy(q, dst, res, byte_count=nbytes)
@@ -218,13 +230,13 @@ class _Engine:
         scale = self.filters.thresholds_scale
         tolerance = self.options.tolerance
         for i, level in enumerate(self.levels):
-            fft.forward(q, ws.x, ws.work[0], ws.spectrum, b)
+            fft.forward(q, ws.x, ws.work[0], pairs, out=ws.spectrum)
             for k in range(self.filters.channels):
-                coeff = fft.inverse(q, ws.spectrum, ws.work[0], ws.work[1], b, filt=self.filters.dec_k(k))
+                coeff = fft.inverse(q, ws.spectrum, ws.work[0], ws.work[1], pairs, load_filter=self.filters.dec_k(k))
                 other = ws.work[1] if coeff is ws.work[0] else ws.work[0]
-                fft.forward(q, coeff, other, ws.acc, b, tau=float(level * scale[k]),
-                            filt=self.filters.rec_k(k), accumulate=k > 0)
-            f_hat = fft.inverse(q, ws.acc, ws.work[0], ws.work[1], b)
+                fft.forward(q, coeff, other, pairs, out=ws.acc, tau=float(level * scale[k]),
+                            store_filter=self.filters.rec_k(k), accumulate=k > 0)
+            f_hat = fft.inverse(q, ws.acc, ws.work[0], ws.work[1], pairs)
             if dore:
                 for stage in (1, 2):
                     self.k_beta(q, (b * REDUCTION_WG,), (REDUCTION_WG,), f_hat, f1, f2, ws.g, ws.beta,
@@ -269,8 +281,6 @@ class OpenCLSolver:
         self.precision = precision
         if precision == "float64" and not has_fp64(self.queue.device):
             raise ValueError(f"device {self.queue.device.name.strip()} has no float64 support; use float32")
-        if plan.epi_width % 2:
-            raise ValueError(f"the OpenCL engine needs an even EPI width, got {plan.epi_width}")
         self._engine: Optional[_Engine] = None
         self._build_seconds = 0.0
 

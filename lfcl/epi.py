@@ -10,7 +10,7 @@ cover [0, 1] px per dense row.  After the solve, dense row r is post-sheared by
 
 Sub-pixel shears use cubic (Keys, a = -1/2) interpolation with edge replication; the EPI
 is zero-padded in t (unknown rows) and edge-replicated in x to sizes of the form
-2^a 3^b 5^c (even along x, for the packed real FFT), large enough that circular convolution with the frame does not wrap.
+2^a 3^b 5^c, large enough that circular convolution with the frame does not wrap.
 """
 
 from __future__ import annotations
@@ -37,14 +37,9 @@ class DisparityRangeError(ValueError):
     """The disparity range cannot be represented with the allowed frames."""
 
 
-def smooth_size(n: int, kind: str = "smooth", even: bool = False) -> int:
-    """Smallest FFT-friendly size >= n: 2^a 3^b 5^c ("smooth") or a power of two ("pow2").
-
-    ``even`` asks for an even size (real transforms along that axis pack pairs of samples).
-    """
+def smooth_size(n: int, kind: str = "smooth") -> int:
+    """Smallest FFT-friendly size >= n: 2^a 3^b 5^c ("smooth") or a power of two ("pow2")."""
     n = max(int(n), 1)
-    if even and kind == "smooth":
-        return 2 * smooth_size(-(-n // 2), kind)
     if kind == "pow2":
         return 1 << (n - 1).bit_length()
     if kind != "smooth":
@@ -198,7 +193,7 @@ def plan_epis(
     top = (epi_height - dense_rows) // 2
     span = abs(dmin) * (n_views - 1)
     needed = width + math.ceil(span) + ksize - 1
-    epi_width = smooth_size(needed, fft_size, even=True)
+    epi_width = smooth_size(needed, fft_size)
     # centre the union of the sheared views in the canvas
     lo = min(0.0, (n_views - 1) * dmin)
     hi = width + max(0.0, (n_views - 1) * dmin)

@@ -3,20 +3,20 @@
 Sizes 2^a 3^b 5^c along each axis, float32 everywhere and float64 where the device has it.
 A transform along the row axis of a (batch, N, C) array is a sequence of radix-8/4/2/5/3
 Stockham passes in which neighbouring work-items handle neighbouring (contiguous) columns;
-the axis that is contiguous in memory goes through a tiled transpose first.  Real
-transforms of even width W read the real (H, W) array as complex (H, W/2), run a complex
-H x W/2 transform and untangle the half spectrum in one pre/post-processing pass; odd
-widths fall back to a complex transform.
+the axis that is contiguous in memory goes through a tiled transpose first, and spectra
+stay in that transposed (W, H) layout inside the solver.
 
-Plans (program, kernels, twiddle tables) are built once per (context, size, dtype) and
-cached.  The public helpers mirror NumPy on device arrays:
+Complex data are planar (real plane, then imaginary plane, per batch element), so a batch
+of 2P real EPIs *is* P complex arrays: one complex transform does two real ones, with no
+packing pass, and real even filters apply to the pair as they would to each EPI.
+
+Plans (programs, kernels, twiddle tables) are built once per (context, size, dtype) and
+cached.  The public helpers mirror NumPy on pyopencl arrays (interleaved complex, as
+``pyopencl.array`` stores it):
 
 * ``rfft2(x)`` : real (..., H, W) -> complex (..., H, W // 2 + 1), unnormalised forward;
 * ``irfft2(X, shape)`` : the inverse, scaled 1 / (H W);
-* ``fft2(z)``, ``ifft2(Z)`` : complex to complex.
-
-The solver engine uses the lower-level ``RealFFT2D`` whose spectra stay in a transposed
-(W/2 + 1, H) layout, which saves two transposes per transform.
+* ``fft2(z)``, ``ifft2(Z)`` : complex to complex (inverse scaled 1 / (H W)).
 """
 
 from __future__ import annotations
@@ -27,9 +27,10 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-__all__ = ["factorize", "AxisFFT", "RealFFT2D", "rfft2", "irfft2", "fft2", "ifft2", "get_program"]
-
-RADICES = (8, 4, 2, 5, 3)
+__all__ = [
+    "factorize", "AxisFFT", "PairFFT2D", "rfft2", "irfft2", "fft2", "ifft2",
+    "get_program", "get_kernel", "pair_plan",
+]
 
 
 def _cl():
@@ -42,18 +43,15 @@ def factorize(n: int) -> list[int]:
     """Radices for a length: as many 8s as the power of two allows, then 4/2, then 5s and 3s."""
     if n < 1:
         raise ValueError(f"FFT length must be >= 1, got {n}")
+    if n == 1:
+        return [1]
     out = []
-    m = n
-    twos = 0
+    m, twos = n, 0
     while m % 2 == 0:
         m //= 2
         twos += 1
     out += [8] * (twos // 3)
-    rest = twos % 3
-    if rest == 2:
-        out.append(4)
-    elif rest == 1:
-        out.append(2)
+    out += {0: [], 1: [2], 2: [4]}[twos % 3]
     for p in (5, 3):
         while m % p == 0:
             m //= p
@@ -64,42 +62,21 @@ def factorize(n: int) -> list[int]:
 
 
 def kernel_source(name: str) -> str:
-    """The text of a kernel file shipped in the package (``kernels/NAME``)."""
-    return resources.files("lfcl.kernels").joinpath(name).read_text()
+    """The text of a kernel file shipped in the package (``kernels/NAME``), with its
+    ``#include "other.cl"`` lines replaced by those files (so PoCL's cache sees all of it)."""
+    text = resources.files("lfcl.kernels").joinpath(name).read_text()
+    lines = []
+    for line in text.splitlines():
+        stripped = line.strip()
+        if stripped.startswith("#include") and stripped.endswith('.cl"'):
+            lines.append(kernel_source(stripped.split('"')[1]))
+        else:
+            lines.append(line)
+    return "\n".join(lines)
 
 
 _PROGRAMS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-
-
-def get_program(context, name: str, dtype, defines: tuple = ()) -> object:
-    """Build (once per context, file, precision and defines) a program from ``kernels/NAME``.
-
-    Specialised with ``-DREAL=float|double`` (``-DUSE_FP64`` for double) and ``defines``
-    (``("WG=64", ...)``).  PoCL keeps built binaries in ``POCL_CACHE_DIR`` across runs.
-    """
-    cl = _cl()
-    dtype = np.dtype(dtype)
-    per_ctx = _PROGRAMS.setdefault(context, {})
-    key = (name, dtype.str, tuple(defines))
-    if key not in per_ctx:
-        real = "double" if dtype in (np.float64, np.complex128) else "float"
-        options = [f"-DREAL={real}"] + [f"-D{d}" for d in defines]
-        if real == "double":
-            options.append("-DUSE_FP64")
-        per_ctx[key] = cl.Program(context, kernel_source(name)).build(options=options)
-    return per_ctx[key]
-
-
 _KERNEL_OBJECTS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-
-
-def get_kernel(context, name: str, dtype, kernel: str, defines: tuple = ()):
-    """A ``cl.Kernel`` from ``kernels/NAME``, created once per context, precision and defines."""
-    per_ctx = _KERNEL_OBJECTS.setdefault(context, {})
-    key = (name, np.dtype(dtype).str, kernel, tuple(defines))
-    if key not in per_ctx:
-        per_ctx[key] = _cl().Kernel(get_program(context, name, dtype, defines), kernel)
-    return per_ctx[key]
 
 
 def real_dtype(dtype) -> np.dtype:
@@ -111,6 +88,34 @@ def complex_dtype(dtype) -> np.dtype:
     return np.dtype(np.complex128) if real_dtype(dtype) == np.float64 else np.dtype(np.complex64)
 
 
+def get_program(context, name: str, dtype, defines: tuple = ()):
+    """Build (once per context, file, precision and defines) a program from ``kernels/NAME``.
+
+    Specialised with ``-DREAL=float|double`` (``-DUSE_FP64`` for double) and ``defines``
+    (``("WG=64", ...)``).  PoCL keeps built binaries in ``POCL_CACHE_DIR`` across runs.
+    """
+    cl = _cl()
+    per_ctx = _PROGRAMS.setdefault(context, {})
+    real = real_dtype(dtype)
+    key = (name, real.str, tuple(defines))
+    if key not in per_ctx:
+        options = [f"-DREAL={'double' if real == np.float64 else 'float'}"] + [f"-D{d}" for d in defines]
+        if real == np.float64:
+            options.append("-DUSE_FP64")
+        per_ctx[key] = cl.Program(context, kernel_source(name)).build(options=options)
+    return per_ctx[key]
+
+
+def get_kernel(context, name: str, dtype, kernel: str, defines: tuple = ()):
+    """A ``cl.Kernel`` from ``kernels/NAME``, created once per context, precision and defines
+    (looking a kernel up by attribute costs ~100 us per call on PoCL)."""
+    per_ctx = _KERNEL_OBJECTS.setdefault(context, {})
+    key = (name, real_dtype(dtype).str, kernel, tuple(defines))
+    if key not in per_ctx:
+        per_ctx[key] = _cl().Kernel(get_program(context, name, dtype, defines), kernel)
+    return per_ctx[key]
+
+
 def _local_columns(c: int, limit: int = 64) -> Optional[int]:
     """Largest divisor of c not above limit (work-group width along the contiguous axis)."""
     for d in range(min(c, limit), 0, -1):
@@ -119,21 +124,18 @@ def _local_columns(c: int, limit: int = 64) -> Optional[int]:
     return None
 
 
+
+
 class AxisFFT:
-    """Complex FFT of length N along the row axis of (batch, N, C) arrays: Stockham passes."""
+    """Complex FFT of length N along the row axis of planar (batch, N, C) arrays."""
 
     def __init__(self, context, n: int, dtype):
         cl = _cl()
-        self.context = context
         self.n = int(n)
         self.real = real_dtype(dtype)
-        self.complex = complex_dtype(dtype)
-        self.radices = factorize(self.n) if self.n > 1 else []
-        self.kernels = {}
-        for r in set(self.radices):
-            self.kernels[(r, False)] = get_kernel(context, "fft.cl", self.real, f"fft_r{r}_fwd")
-            self.kernels[(r, True)] = get_kernel(context, "fft.cl", self.real, f"fft_r{r}_inv")
-        # twiddle table in float64 on the host, cast once: tw[(t - 1) Ns + k] = exp(-2 pi i t k / (Ns R))
+        self.radices = factorize(self.n)
+        self.context = context
+        # twiddles in float64 on the host: tw[(t - 1) Ns + k] = exp(-2 pi i t k / (Ns R))
         tables, self.passes = [], []
         ns, offset = 1, 0
         for r in self.radices:
@@ -144,38 +146,53 @@ class AxisFFT:
             tables.append(table)
             offset += table.size
             ns *= r
-        table = np.concatenate(tables) if tables else np.ones(1)
-        self.twiddles = cl.Buffer(
-            context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=table.astype(self.complex)
-        )
+        table = np.concatenate(tables + [np.ones(1)]).astype(complex_dtype(self.real))
+        self.twiddles = cl.Buffer(context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=table)
+        self._dummy = cl.Buffer(context, cl.mem_flags.READ_ONLY, 16)
 
-    @property
-    def pass_count(self) -> int:
-        return len(self.radices)
+    def run(self, queue, src, a, b, batch: int, columns: int, inverse: bool = False, *,
+            tau: Optional[float] = None, load_filter=None, final=None, store_filter=None,
+            accumulate: bool = False):
+        """Transform src through a and b (ping-pong; b may be src); returns the result buffer.
 
-    def run(self, queue, src, work, batch: int, columns: int, inverse: bool = False, tau: float = -1.0,
-            wait_for=None):
-        """Transform src (clobbered) using work; returns the buffer that holds the result.
-
-        tau >= 0 hard-thresholds the real and imaginary parts of src on the first load.
+        Fusions: ``tau`` thresholds the first load, ``load_filter=(buf, offset)`` multiplies
+        it by a real filter plane; ``final`` receives the last pass's output, multiplied by
+        ``store_filter=(buf, offset)`` and stored, or added when ``accumulate``.  Each
+        combination is its own compiled kernel (``fft_r{R}_{dir}_{load}_{store}``).
         """
-        if self.n == 1:
-            return src  # the DFT of length 1 is the identity (thresholding not needed here)
-        local = (_local_columns(columns), 1, 1)
-        if local[0] is None:
-            local = None
-        bufs = (src, work)
-        cur = 0
+        local = _local_columns(columns)
+        local = (local, 1, 1) if local else None
         real = self.real.type
+        cur_in, targets = src, (a, b)
+        last = len(self.passes) - 1
         for i, (r, ns, off) in enumerate(self.passes):
-            kernel = self.kernels[(r, inverse)]
-            kernel(
-                queue, (columns, self.n // r, batch), local, bufs[cur], bufs[1 - cur], self.twiddles,
-                np.int32(self.n), np.int32(ns), np.int32(off), real(tau if i == 0 else -1.0),
-                wait_for=wait_for if i == 0 else None,
+            lmode, lbuf, loff = "PLAIN", self._dummy, 0
+            if i == 0 and tau is not None:
+                lmode = "THRESHOLD"
+            elif i == 0 and load_filter is not None:
+                lmode, (lbuf, loff) = "FILTER", load_filter
+            smode, sbuf, soff = "PLAIN", self._dummy, 0
+            dst = targets[i % 2]
+            if i == last and final is not None:
+                dst = final
+                if store_filter is not None:
+                    smode = "ACCUMULATE" if accumulate else "FILTER"
+                    sbuf, soff = store_filter
+            name = f"fft_r{r}_{'inv' if inverse else 'fwd'}_{lmode}_{smode}"
+            get_kernel(self.context, "fft.cl", self.real, name)(
+                queue, (columns, self.n // r, batch), local, cur_in, dst, self.twiddles,
+                np.int32(self.n), np.int32(ns), np.int32(off), real(tau or 0.0),
+                lbuf, np.int64(loff), sbuf, np.int64(soff),
             )
-            cur = 1 - cur
-        return bufs[cur]
+            cur_in = dst
+        return cur_in
+
+
+def _per_context(cache: "weakref.WeakKeyDictionary", context, key, make):
+    per_ctx = cache.setdefault(context, {})
+    if key not in per_ctx:
+        per_ctx[key] = make()
+    return per_ctx[key]
 
 
 _AXIS_PLANS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
@@ -183,111 +200,62 @@ _AXIS_PLANS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 def axis_plan(context, n: int, dtype) -> AxisFFT:
     """Cached :class:`AxisFFT` per (context, length, precision)."""
-    per_ctx = _AXIS_PLANS.setdefault(context, {})
-    key = (int(n), real_dtype(dtype).str)
-    if key not in per_ctx:
-        per_ctx[key] = AxisFFT(context, n, dtype)
-    return per_ctx[key]
-
-
-class _Kernels:
-    """The non-Stockham kernels of fft.cl, looked up once (lookups cost ~100 us on PoCL)."""
-
-    def __init__(self, context, dtype):
-        for name in ("transpose", "real_post", "real_pre", "real_to_complex", "complex_real_part",
-                     "complex_scale", "crop_columns", "hermitian_full"):
-            setattr(self, name, get_kernel(context, "fft.cl", dtype, name))
-
-
-_KERNELS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-
-
-def fft_kernels(context, dtype) -> _Kernels:
-    per_ctx = _KERNELS.setdefault(context, {})
-    key = real_dtype(dtype).str
-    if key not in per_ctx:
-        per_ctx[key] = _Kernels(context, dtype)
-    return per_ctx[key]
+    return _per_context(_AXIS_PLANS, context, (int(n), real_dtype(dtype).str), lambda: AxisFFT(context, n, dtype))
 
 
 TILE = 16
 
 
-def transpose(queue, kernels: _Kernels, src, dst, batch: int, rows: int, cols: int):
-    """(batch, rows, cols) complex -> (batch, cols, rows)."""
+def transpose_planes(queue, context, dtype, src, dst, planes: int, rows: int, cols: int):
+    """Real planes (planes, rows, cols) -> (planes, cols, rows)."""
+    kernel = get_kernel(context, "fft.cl", dtype, "transpose")
     gx = -(-cols // TILE) * TILE
     gy = -(-rows // TILE) * TILE
-    kernels.transpose(queue, (gx, gy, batch), (TILE, TILE, 1), src, dst, np.int32(rows), np.int32(cols))
+    kernel(queue, (gx, gy, planes), (TILE, TILE, 1), src, dst, np.int32(rows), np.int32(cols))
 
 
-class RealFFT2D:
-    """Real 2-D transforms of (batch, H, W) arrays, W even, with spectra in transposed layout.
+class PairFFT2D:
+    """2-D complex transforms of planar (P, 2, H, W) arrays = pairs of real (H, W) EPIs.
 
-    forward: real (batch, H, W) -> half spectrum (batch, W/2 + 1, H), unnormalised;
-    inverse: half spectrum -> real, unnormalised by H * W / 2 (callers fold 1 / (H W / 2)
-    into their filters).  Both can fuse a real filter (same transposed layout, given as
-    ``(buffer, element_offset)``) into the spectrum side: ``inverse(..., filt=)`` multiplies
-    before transforming, ``forward(..., filt=, accumulate=True)`` adds X * filt into the
-    output (False: stores X * filt).
+    forward: (P, 2, H, W) -> spectrum in transposed layout (P, 2, W, H), unnormalised;
+    inverse: transposed spectrum -> (P, 2, H, W), unnormalised (a factor H W; callers fold
+    1 / (H W) into their filters).  Filters are real planes (W, H) in the spectrum layout.
     """
 
     def __init__(self, context, shape: Sequence[int], dtype):
-        cl = _cl()
-        h, w = int(shape[0]), int(shape[1])
-        if w % 2:
-            raise ValueError(f"RealFFT2D needs an even width, got {w}")
-        self.context, self.h, self.w, self.m = context, h, w, w // 2
-        self.real, self.complex = real_dtype(dtype), complex_dtype(dtype)
-        self.along_t = axis_plan(context, h, dtype)
-        self.along_x = axis_plan(context, self.m, dtype)
-        self.k = fft_kernels(context, dtype)
-        half_tw = np.exp(-2j * np.pi * np.arange(self.m + 1) / w)
-        self.half_tw = cl.Buffer(context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
-                                 hostbuf=half_tw.astype(self.complex))
-        self._dummy = cl.Buffer(context, cl.mem_flags.READ_ONLY, 16)
+        self.context = context
+        self.h, self.w = int(shape[0]), int(shape[1])
+        self.real = real_dtype(dtype)
+        self.along_t = axis_plan(context, self.h, dtype)
+        self.along_x = axis_plan(context, self.w, dtype)
 
     @property
-    def spectrum_shape(self) -> tuple[int, int]:
-        return (self.m + 1, self.h)
+    def plane(self) -> int:
+        return self.h * self.w
 
-    @property
-    def inverse_scale(self) -> float:
-        """Multiply the inverse's output by this for a normalised inverse: 1 / (H * W / 2)."""
-        return 1.0 / (self.h * self.m)
-
-    def forward(self, queue, x, work, out, batch: int, tau: float = -1.0, filt=None, accumulate=False):
-        """x (real, clobbered) -> out (half spectrum).  ``work`` has x's size."""
-        r1 = self.along_t.run(queue, x, work, batch, self.m, inverse=False, tau=tau)
+    def forward(self, queue, x, work, pairs: int, *, out=None, tau=None, store_filter=None, accumulate=False):
+        """x (clobbered) -> spectrum in ``out`` (or in x / work: the buffer is returned)."""
+        r1 = self.along_t.run(queue, x, work, x, pairs, self.w, tau=tau)
         other = work if r1 is x else x
-        transpose(queue, self.k, r1, other, batch, self.h, self.m)
-        r2 = self.along_x.run(queue, other, r1, batch, self.h, inverse=False)
-        mode = 0 if filt is None else (1 if accumulate else 2)
-        fbuf, foff = filt if filt is not None else (self._dummy, 0)
-        self.k.real_post(queue, (self.h, self.m + 1, batch), None, r2, out, self.half_tw,
-                         fbuf, np.int64(foff), np.int32(self.m), np.int32(self.h), np.int32(mode))
+        transpose_planes(queue, self.context, self.real, r1, other, 2 * pairs, self.h, self.w)
+        return self.along_x.run(queue, other, r1, other, pairs, self.h, final=out,
+                                store_filter=store_filter, accumulate=accumulate)
 
-    def inverse(self, queue, spectrum, work_a, work_b, batch: int, filt=None):
-        """Half spectrum (kept) -> real, in work_a or work_b: returns the one holding it."""
-        mode = 1 if filt is not None else 0
-        fbuf, foff = filt if filt is not None else (self._dummy, 0)
-        self.k.real_pre(queue, (self.h, self.m, batch), None, spectrum, work_a, self.half_tw,
-                        fbuf, np.int64(foff), np.int32(self.m), np.int32(self.h), np.int32(mode))
-        r1 = self.along_x.run(queue, work_a, work_b, batch, self.h, inverse=True)
+    def inverse(self, queue, spectrum, work_a, work_b, pairs: int, *, load_filter=None):
+        """Spectrum (kept) -> planes in work_a or work_b (returned)."""
+        r1 = self.along_x.run(queue, spectrum, work_a, work_b, pairs, self.h, inverse=True, load_filter=load_filter)
         other = work_b if r1 is work_a else work_a
-        transpose(queue, self.k, r1, other, batch, self.m, self.h)
-        return self.along_t.run(queue, other, r1, batch, self.m, inverse=True)
+        transpose_planes(queue, self.context, self.real, r1, other, 2 * pairs, self.w, self.h)
+        return self.along_t.run(queue, other, r1, other, pairs, self.w, inverse=True)
 
 
-_REAL_PLANS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_PAIR_PLANS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
-def real_plan(context, shape, dtype) -> RealFFT2D:
-    """Cached :class:`RealFFT2D` per (context, shape, precision)."""
-    per_ctx = _REAL_PLANS.setdefault(context, {})
+def pair_plan(context, shape, dtype) -> PairFFT2D:
+    """Cached :class:`PairFFT2D` per (context, shape, precision)."""
     key = (int(shape[0]), int(shape[1]), real_dtype(dtype).str)
-    if key not in per_ctx:
-        per_ctx[key] = RealFFT2D(context, shape, dtype)
-    return per_ctx[key]
+    return _per_context(_PAIR_PLANS, context, key, lambda: PairFFT2D(context, shape, dtype))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -308,47 +276,51 @@ def _check_fp64(queue, dtype):
         raise ValueError(f"device {queue.device.name.strip()} has no float64 support; use float32")
 
 
-def _complex_2d(queue, z, batch, h, w, inverse):
-    """In-order complex 2-D FFT of a contiguous (batch, h, w) complex buffer, result in a new array."""
+def _complex_2d(z, inverse: bool):
     import pyopencl.array as cla
 
+    queue = z.queue
+    _check_fp64(queue, z.dtype)
+    cdt = complex_dtype(z.dtype)
+    real = real_dtype(cdt)
+    batch, h, w = _batch_shape(z.shape)
+    zc = (z.astype(cdt) if z.dtype != cdt else z).reshape(batch, h, w)
     ctx = queue.context
-    k = fft_kernels(ctx, z.dtype)
-    a = z.copy()
+    plan = pair_plan(ctx, (h, w), real)
+    a = cla.empty(queue, (batch, 2, h, w), real)
     b = cla.empty_like(a)
-    r1 = axis_plan(ctx, h, z.dtype).run(queue, a.data, b.data, batch, w, inverse=inverse)
-    other = b if r1 is a.data else a
-    first = a if r1 is a.data else b
-    transpose(queue, k, first.data, other.data, batch, h, w)
-    r2 = axis_plan(ctx, w, z.dtype).run(queue, other.data, first.data, batch, h, inverse=inverse)
-    res = other if r2 is other.data else first
-    spare = first if res is other else other
-    transpose(queue, k, res.data, spare.data, batch, w, h)
-    return spare
+    get_kernel(ctx, "fft.cl", real, "deinterleave")(queue, (w, h, batch), None, zc.data, a.data)
+    if inverse:  # the inverse reads the transposed layout
+        transpose_planes(queue, ctx, real, a.data, b.data, 2 * batch, h, w)
+        res = plan.inverse(queue, b.data, a.data, b.data, batch)
+    else:
+        spec = plan.forward(queue, a.data, b.data, batch)
+        other = b.data if spec is a.data else a.data
+        transpose_planes(queue, ctx, real, spec, other, 2 * batch, w, h)
+        res = other
+    out = cla.empty(queue, (batch, h, w), cdt)
+    scale = 1.0 / (h * w) if inverse else 1.0
+    get_kernel(ctx, "fft.cl", real, "interleave")(queue, (w, h, batch), None, res, out.data, real.type(scale))
+    return out.reshape(z.shape)
 
 
 def fft2(z):
     """Complex 2-D FFT over the last two axes of a pyopencl array (unnormalised)."""
-    queue = z.queue
-    _check_fp64(queue, z.dtype)
-    batch, h, w = _batch_shape(z.shape)
-    dtype = complex_dtype(z.dtype)
-    zc = z.astype(dtype) if z.dtype != dtype else z
-    out = _complex_2d(queue, zc.reshape(batch, h, w), batch, h, w, inverse=False)
-    return out.reshape(z.shape)
+    return _complex_2d(z, inverse=False)
 
 
 def ifft2(z):
     """Complex 2-D inverse FFT over the last two axes, scaled 1 / (H W) like numpy."""
-    queue = z.queue
-    _check_fp64(queue, z.dtype)
-    batch, h, w = _batch_shape(z.shape)
-    dtype = complex_dtype(z.dtype)
-    zc = z.astype(dtype) if z.dtype != dtype else z
-    out = _complex_2d(queue, zc.reshape(batch, h, w), batch, h, w, inverse=True)
-    k = fft_kernels(queue.context, dtype)
-    k.complex_scale(queue, (out.size,), None, out.data, real_dtype(dtype).type(1.0 / (h * w)))
-    return out.reshape(z.shape)
+    return _complex_2d(z, inverse=True)
+
+
+def _padded_pairs(queue, x, real, batch, h, w):
+    import pyopencl.array as cla
+
+    pairs = (batch + 1) // 2
+    a = cla.zeros(queue, (2 * pairs, h, w), real)
+    _cl().enqueue_copy(queue, a.data, x.data, byte_count=batch * h * w * real.itemsize)
+    return a, pairs
 
 
 def rfft2(x):
@@ -359,27 +331,15 @@ def rfft2(x):
     _check_fp64(queue, x.dtype)
     batch, h, w = _batch_shape(x.shape)
     real = real_dtype(x.dtype)
-    xr = x.astype(real) if x.dtype != real else x
-    xr = xr.reshape(batch, h, w)
+    xr = (x.astype(real) if x.dtype != real else x).reshape(batch, h, w)
     ctx = queue.context
-    k = fft_kernels(ctx, real)
+    a, pairs = _padded_pairs(queue, xr, real, batch, h, w)
+    b = cla.empty_like(a)
+    spec = pair_plan(ctx, (h, w), real).forward(queue, a.data, b.data, pairs)
     wr = w // 2 + 1
-    out_shape = tuple(x.shape[:-2]) + (h, wr)
-    if w % 2 == 0:
-        plan = real_plan(ctx, (h, w), real)
-        a = xr.copy()
-        work = cla.empty_like(a)
-        spec_t = cla.empty(queue, (batch, wr, h), complex_dtype(real))
-        plan.forward(queue, a.data, work.data, spec_t.data, batch)
-        out = cla.empty(queue, (batch, h, wr), complex_dtype(real))
-        transpose(queue, k, spec_t.data, out.data, batch, wr, h)
-        return out.reshape(out_shape)
-    z = cla.empty(queue, (batch, h, w), complex_dtype(real))
-    k.real_to_complex(queue, (xr.size,), None, xr.data, z.data)
-    full = _complex_2d(queue, z, batch, h, w, inverse=False)
-    out = cla.empty(queue, (batch, h, wr), complex_dtype(real))
-    k.crop_columns(queue, (wr, batch * h), None, full.data, out.data, np.int32(w), np.int32(wr))
-    return out.reshape(out_shape)
+    out = cla.empty(queue, (2 * pairs, h, wr), complex_dtype(real))
+    get_kernel(ctx, "fft.cl", real, "pair_split")(queue, (wr, h, pairs), None, spec, out.data, np.int32(h), np.int32(w))
+    return out[:batch].reshape(tuple(x.shape[:-2]) + (h, wr))
 
 
 def irfft2(spectrum, shape: Sequence[int]):
@@ -394,24 +354,16 @@ def irfft2(spectrum, shape: Sequence[int]):
         raise ValueError(f"spectrum shape {spectrum.shape[-2:]} does not match output shape {(h, w)}")
     cdt = complex_dtype(spectrum.dtype)
     real = real_dtype(cdt)
-    s = spectrum.astype(cdt) if spectrum.dtype != cdt else spectrum
-    s = s.reshape(batch, h, wr)
+    s = (spectrum.astype(cdt) if spectrum.dtype != cdt else spectrum).reshape(batch, h, wr)
     ctx = queue.context
-    k = fft_kernels(ctx, real)
-    out_shape = tuple(spectrum.shape[:-2]) + (h, w)
-    if w % 2 == 0:
-        plan = real_plan(ctx, (h, w), real)
-        spec_t = cla.empty(queue, (batch, wr, h), cdt)
-        transpose(queue, k, s.data, spec_t.data, batch, h, wr)
-        a = cla.empty(queue, (batch, h, w // 2), cdt)
-        b = cla.empty_like(a)
-        res = plan.inverse(queue, spec_t.data, a.data, b.data, batch)
-        holder = a if res is a.data else b
-        out = holder.view(real).reshape(batch, h, w) * real.type(plan.inverse_scale)
-        return out.reshape(out_shape)
-    full = cla.empty(queue, (batch, h, w), cdt)
-    k.hermitian_full(queue, (w, h, batch), None, s.data, full.data, np.int32(h), np.int32(w), np.int32(wr))
-    z = _complex_2d(queue, full, batch, h, w, inverse=True)
-    out = cla.empty(queue, (batch, h, w), real)
-    k.complex_real_part(queue, (z.size,), None, z.data, out.data, real.type(1.0 / (h * w)))
-    return out.reshape(out_shape)
+    pairs = (batch + 1) // 2
+    padded = cla.zeros(queue, (2 * pairs, h, wr), cdt)
+    _cl().enqueue_copy(queue, padded.data, s.data, byte_count=s.nbytes)
+    z = cla.empty(queue, (2 * pairs, h, w), real)
+    get_kernel(ctx, "fft.cl", real, "pair_join")(queue, (w, h, pairs), None, padded.data, z.data, np.int32(h), np.int32(w))
+    a = cla.empty_like(z)
+    b = cla.empty_like(z)
+    res = pair_plan(ctx, (h, w), real).inverse(queue, z.data, a.data, b.data, pairs)
+    holder = a if res is a.data else b
+    get_kernel(ctx, "fft.cl", real, "scale_real")(queue, (holder.size,), None, holder.data, real.type(1.0 / (h * w)))
+    return holder[:batch].reshape(tuple(spectrum.shape[:-2]) + (h, w))

@@ -35,7 +35,7 @@ def test_plan_chooses_the_smallest_dense_step_and_frame(rate, dmin, dmax, step, 
     assert plan.epi_height == smooth_size(plan.dense_rows + k - 1)
     assert plan.top + plan.dense_rows <= plan.epi_height
     span = abs(dmin) * 4
-    assert plan.epi_width == smooth_size(100 + int(np.ceil(span)) + k - 1, even=True) and plan.epi_width % 2 == 0
+    assert plan.epi_width == smooth_size(100 + int(np.ceil(span)) + k - 1)
     # the sheared views stay inside the canvas with at least kSize - 1 columns of slack in all
     pos = plan.pre_shear_positions()
     inside = (pos >= 0) & (pos <= 99)
