@@ -1,0 +1,108 @@
+"""The OpenCL engine against the NumPy reference, on the test device (PoCL in CI).
+
+Bounds.  float64: the two differ only by FFT round-off (~1e-15); we allow 1e-8 on the
+[0, 1] scale.  float32: round-off (~1e-6) can flip a coefficient that sits at its
+threshold, which changes the result locally by up to that coefficient's synthesis (seen
+up to ~1e-2); the bulk agrees to 1e-4.  We require max |diff| < 0.03, the 99.9th percentile
+< 2e-3, and synthesised-view PSNR within 0.02 dB.
+"""
+
+import numpy as np
+import pytest
+
+import lfcl
+from conftest import shared_path
+from lfcl.engine import solve_on_device
+from lfcl.io import read_folder
+from lfcl.metrics import psnr
+from lfcl.reference import SolverOptions, solve
+from lfcl.synthetic import make_scene
+from test_reference import epi_problem  # noqa: F401 (fixture)
+
+pytest.importorskip("pyopencl")
+
+
+def _precisions(queue):
+    from lfcl.device import has_fp64
+
+    return ["float32", "float64"] if has_fp64(queue.device) else ["float32"]
+
+
+@pytest.mark.parametrize("options", [SolverOptions(iterations=20), SolverOptions(method="iht", iterations=15)],
+                         ids=["dore", "iht"])
+@pytest.mark.parametrize("count", [1, 3, 6])
+def test_engine_reproduces_the_reference_solver(cl_queue, epi_problem, options, count):  # noqa: F811
+    data, mask, spectra, truth, plan, sl = epi_problem
+    data = data[:count]
+    for precision in _precisions(cl_queue):
+        ref = solve(data, mask, spectra, options, precision=precision)
+        dev = solve_on_device(cl_queue, data, mask[:, 0], plan.known_rows, spectra, options, precision=precision)
+        diff = np.abs(ref.astype(np.float64) - dev)
+        if precision == "float64":
+            assert diff.max() < 1e-8
+        else:
+            assert diff.max() < 0.03 and np.percentile(diff, 99.9) < 2e-3
+
+
+def _scene(rate=4):
+    scene = make_scene(height=12, width=80, disparities=(0.0, 1.5, 3.0), seed=11)
+    truth = scene.views(np.arange(3 * rate + 1) / rate)
+    return truth[::rate], truth
+
+
+def _view_psnr(views, truth, rate):
+    return np.mean([psnr(views[k], truth[k], 1.0) for k in range(len(truth)) if k % rate])
+
+
+def test_opencl_backend_matches_numpy_on_a_synthetic_scene(cl_queue):
+    inputs, truth = _scene()
+    for precision in _precisions(cl_queue):
+        a = lfcl.reconstruct(inputs, 4, disparity=(0, 3), backend="numpy", precision=precision)
+        b = lfcl.reconstruct(inputs, 4, disparity=(0, 3), backend="opencl", device=cl_queue, precision=precision)
+        assert abs(_view_psnr(a, truth, 4) - _view_psnr(b, truth, 4)) < 0.02
+        assert np.abs(a - b).max() < (1e-6 if precision == "float64" else 0.03)
+
+
+def test_opencl_backend_matches_numpy_on_a_real_band(cl_queue):
+    full = read_folder(shared_path("data", "hci_backgammon_row4")).views[:, 300:304]
+    inputs = full[::2]
+    kw = dict(disparity=(-3.1, 1.06), iterations=15)
+    a = lfcl.reconstruct(inputs, 2, backend="numpy", **kw)
+    b = lfcl.reconstruct_with_info(inputs, 2, backend="opencl", device=cl_queue, **kw)
+    assert b.backend == "opencl" and cl_queue.device.name.strip() in b.device
+    pa = np.mean([psnr(a[k], full[k]) for k in (1, 3, 5, 7)])
+    pb = np.mean([psnr(b.views[k], full[k]) for k in (1, 3, 5, 7)])
+    assert abs(pa - pb) < 0.02
+    assert np.abs(a.astype(int) - b.views.astype(int)).max() <= 2  # 8-bit levels
+
+
+def test_device_selection_the_pyopencl_way(cl_queue, monkeypatch):
+    import pyopencl as cl
+
+    from lfcl.device import NoOpenCLError, get_queue, list_devices
+
+    dev = cl_queue.device
+    assert get_queue(cl_queue) is cl_queue
+    assert get_queue(cl_queue.context).context == cl_queue.context
+    assert get_queue(dev).device == dev
+    assert get_queue("0:0").device.name == cl.get_platforms()[0].get_devices()[0].name
+    assert get_queue(dev.name[:6].lower()).device.name == dev.name
+    monkeypatch.setenv("PYOPENCL_CTX", "0:0")
+    assert get_queue(None).device.name == cl.get_platforms()[0].get_devices()[0].name
+    with pytest.raises(NoOpenCLError, match="no platform or device name contains it"):
+        get_queue("no-such-device-xyz")
+    with pytest.raises(NoOpenCLError, match="no such platform:device"):
+        get_queue("9:9")
+    with pytest.raises(TypeError):
+        get_queue(3.5)
+    text = list_devices()
+    assert "compute units" in text and "fp64" in text and "GiB" in text
+
+
+def test_float64_on_a_device_without_it_is_refused(cl_queue, monkeypatch):
+    import lfcl.engine as engine
+
+    monkeypatch.setattr(engine, "has_fp64", lambda device: False)
+    inputs, _ = _scene()
+    with pytest.raises(ValueError, match="no float64 support"):
+        lfcl.reconstruct(inputs, 4, disparity=(0, 3), backend="opencl", device=cl_queue, precision="float64")

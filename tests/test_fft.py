@@ -1,0 +1,78 @@
+"""lfcl's OpenCL FFT against numpy.fft in float64, on the test device (PoCL in CI).
+
+Error bound: a radix-r FFT of length N has relative L2 error ~ c * eps * log2(N) (Higham,
+ch. 24; Stockham with twiddles from float64 tables).  We allow 4 eps log2(N H W) where N is
+the total transform size, with eps the unit round-off of the precision: float32 at
+4096 x 1: 4 * 6e-8 * 12 = 2.9e-6; float64 ~ 1e-14 at that size.
+"""
+
+import numpy as np
+import pytest
+
+from lfcl.fft import factorize, fft2, ifft2, irfft2, rfft2
+
+cla = pytest.importorskip("pyopencl.array")
+
+SHAPES = [
+    (1, 1, 1), (1, 1, 16), (1, 16, 1), (2, 8, 8), (3, 12, 10), (1, 45, 60), (2, 27, 25), (4, 9, 9),
+    (1, 5, 3), (64, 16, 32), (7, 6, 15), (1, 4096, 8), (1, 8, 4096), (2, 96, 250), (1, 384, 375),
+]
+EPS = {np.float32: np.finfo(np.float32).eps / 2, np.float64: np.finfo(np.float64).eps / 2}
+
+
+def _bound(dtype, shape):
+    n = shape[-1] * shape[-2]
+    return 4 * EPS[dtype] * max(np.log2(n), 1) + EPS[dtype]
+
+
+def _rel(a, b):
+    return np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300)
+
+
+@pytest.fixture(scope="module", params=[np.float32, np.float64], ids=["float32", "float64"])
+def dtype(request, cl_queue):
+    from lfcl.device import has_fp64
+
+    if request.param == np.float64 and not has_fp64(cl_queue.device):
+        pytest.skip("device without float64")
+    return request.param
+
+
+@pytest.mark.parametrize("shape", SHAPES, ids=lambda s: "x".join(map(str, s)))
+def test_real_transforms_match_numpy(cl_queue, dtype, shape):
+    rng = np.random.default_rng(sum(shape))
+    x = rng.standard_normal(shape)
+    xd = cla.to_device(cl_queue, x.astype(dtype))
+    spec = rfft2(xd)
+    ref = np.fft.rfft2(x)
+    assert spec.shape == ref.shape
+    assert _rel(spec.get(), ref) < _bound(dtype, shape)
+    back = irfft2(cla.to_device(cl_queue, ref.astype(spec.dtype)), shape[-2:])
+    assert back.shape == shape
+    assert _rel(back.get(), x) < _bound(dtype, shape)
+
+
+@pytest.mark.parametrize("shape", SHAPES[::2], ids=lambda s: "x".join(map(str, s)))
+def test_complex_transforms_match_numpy(cl_queue, dtype, shape):
+    rng = np.random.default_rng(7 + sum(shape))
+    z = rng.standard_normal(shape) + 1j * rng.standard_normal(shape)
+    cdt = np.complex64 if dtype == np.float32 else np.complex128
+    zd = cla.to_device(cl_queue, z.astype(cdt))
+    assert _rel(fft2(zd).get(), np.fft.fft2(z)) < _bound(dtype, shape)
+    assert _rel(ifft2(zd).get(), np.fft.ifft2(z)) < _bound(dtype, shape)
+
+
+def test_batch_dimensions_are_kept(cl_queue):
+    x = np.random.default_rng(1).standard_normal((2, 3, 8, 10)).astype(np.float32)
+    spec = rfft2(cla.to_device(cl_queue, x))
+    assert spec.shape == (2, 3, 8, 6)
+    np.testing.assert_allclose(spec.get(), np.fft.rfft2(x), rtol=1e-5, atol=1e-4)
+
+
+def test_factorize_prefers_radix_8_and_rejects_other_primes():
+    assert factorize(512) == [8, 8, 8]
+    assert factorize(600) == [8, 5, 5, 3]
+    assert factorize(90) == [2, 5, 3, 3]
+    assert factorize(1) == [1]
+    with pytest.raises(ValueError, match="2\\^a 3\\^b 5\\^c"):
+        factorize(14)
