@@ -116,6 +116,7 @@ def reconstruct_with_info(
     shear: str = "cubic",
     fft_size: str = "smooth",
     scales: Optional[int] = None,
+    dense_step: Optional[int] = None,
     min_height: Optional[int] = None,
     rows_per_block: Optional[int] = None,
     memory_budget: float = 512e6,
@@ -147,7 +148,8 @@ def reconstruct_with_info(
         source = "estimated"
     n, h, w, c = arr.shape
     plan = plan_epis(
-        n, w, rate, drange[0], drange[1], scales=scales, fft_size=fft_size, min_height=min_height, shear=shear
+        n, w, rate, drange[0], drange[1], scales=scales, dense_step=dense_step, fft_size=fft_size,
+        min_height=min_height, shear=shear,
     )
     solver = _make_solver(backend, device, plan, options, precision)
     if rate == 1:
@@ -162,34 +164,60 @@ def reconstruct_with_info(
     block = rows_per_block or _rows_per_block(plan, c, memory_budget, solver.arrays_per_epi)
     block = max(1, min(block, h))
     bar = _progress_bar(h, progress, f"lfcl {solver.name}")
+
+    def prepare(y0: int, y1: int):
+        """Image rows y0:y1 -> normalised, pre-sheared, padded EPIs (b * c of them)."""
+        rows = floats[:, y0:y1].transpose(1, 3, 0, 2).reshape((y1 - y0) * c, n, w)
+        sheared = sample_rows(rows, pre, plan.shear)
+        lo = sheared.min(axis=(1, 2))[:, None, None]
+        hi = sheared.max(axis=(1, 2))[:, None, None]
+        span = np.where(hi > lo, hi - lo, 1.0).astype(np.float32)
+        data = np.zeros((len(rows), plan.epi_height, plan.epi_width), dtype=np.float32)
+        data[:, plan.known_rows] = (sheared - lo) / span
+        return rows, data, lo, hi, span
+
+    def finish(y0: int, y1: int, rows, lo, hi, span, solved):
+        """Solved EPIs -> post-sheared output rows, captured views pasted back."""
+        dense = solved[:, plan.top + plan.output_rows].astype(np.float32) * span + lo
+        result = sample_rows(dense, post, plan.shear)
+        np.clip(result, lo, hi, out=result)
+        result[:, ::rate] = rows
+        result = result.reshape(y1 - y0, c, plan.output_views, w).transpose(2, 0, 3, 1)
+        out[:, y0:y1] = _from_float(result, arr.dtype)
+        out[::rate, y0:y1] = arr[:, y0:y1]  # captured views bit-exact
+        bar.update(y1 - y0)
+
+    # one block in flight: the solver (device or NumPy) works on block i in a worker thread
+    # while this thread finishes block i - 1 and prepares block i + 1
+    from concurrent.futures import ThreadPoolExecutor
+
+    starts = list(range(0, h, block))
     solve_seconds = 0.0
     try:
-        for y0 in range(0, h, block):
-            y1 = min(h, y0 + block)
-            b = y1 - y0
-            rows = floats[:, y0:y1].transpose(1, 3, 0, 2).reshape(b * c, n, w)
-            sheared = sample_rows(rows, pre, plan.shear)
-            lo = sheared.min(axis=(1, 2))
-            hi = sheared.max(axis=(1, 2))
-            span = np.where(hi > lo, hi - lo, 1.0).astype(np.float32)
-            data = np.zeros((b * c, plan.epi_height, plan.epi_width), dtype=np.float32)
-            data[:, plan.known_rows] = (sheared - lo[:, None, None]) / span[:, None, None]
-            t0 = time.perf_counter()
-            solved = solver.solve(data, spectra)
-            solve_seconds += time.perf_counter() - t0
-            dense = solved[:, plan.top + plan.output_rows].astype(np.float32)
-            dense = dense * span[:, None, None] + lo[:, None, None]
-            result = sample_rows(dense, post, plan.shear)
-            np.clip(result, lo[:, None, None], hi[:, None, None], out=result)
-            result[:, ::rate] = rows
-            result = result.reshape(b, c, plan.output_views, w).transpose(2, 0, 3, 1)
-            out[:, y0:y1] = _from_float(result, arr.dtype)
-            out[::rate, y0:y1] = arr[:, y0:y1]  # captured views bit-exact
-            bar.update(b)
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            pending = None
+            for y0 in starts + [None]:
+                job = None
+                if y0 is not None:
+                    y1 = min(h, y0 + block)
+                    rows, data, lo, hi, span = prepare(y0, y1)
+                    job = (y0, y1, rows, lo, hi, span)
+                if pending is not None:
+                    (py0, py1, prows, plo, phi, pspan), future, t0 = pending
+                    solved = future.result()
+                    solve_seconds += time.perf_counter() - t0
+                    if job is not None:  # start the next solve before post-processing this one
+                        pending = (job, pool.submit(solver.solve, data, spectra), time.perf_counter())
+                        job = None
+                    else:
+                        pending = None
+                    finish(py0, py1, prows, plo, phi, pspan, solved)
+                if job is not None:
+                    pending = (job, pool.submit(solver.solve, data, spectra), time.perf_counter())
     finally:
         bar.close()
     elapsed = time.perf_counter() - start
-    details = {"solve_seconds": solve_seconds, "rows_per_block": block, "frame_channels": spectra.channels}
+    details = {"solve_seconds": round(solve_seconds, 3), "rows_per_block": block, "frame_channels": spectra.channels}
     details.update(solver.details())
     return Reconstruction(out, plan, drange, source, options, precision, solver.name, solver.device_name, elapsed, details)
 
@@ -217,7 +245,7 @@ def reconstruct(
     device: anything :func:`lfcl.device.get_queue` accepts (name, "0:1", Device, Context,
     CommandQueue).  method: "dore" (accelerated, 30 iterations) or "iht" (plain, 100).
     Further keyword options: lambda_max, lambda_min, schedule, tolerance, shear, fft_size,
-    scales, min_height, rows_per_block, memory_budget.
+    scales, dense_step, min_height, rows_per_block, memory_budget.
 
     Returns the (n - 1) * rate + 1 views in the input's dtype; captured views unchanged.
     """

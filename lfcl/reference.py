@@ -84,21 +84,26 @@ def _batch_dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 class _Transform:
-    """Shearlet analysis -> thresholding -> synthesis at one EPI size, streaming over channels."""
+    """Shearlet analysis -> thresholding -> synthesis at one EPI size, streaming over channels.
 
-    def __init__(self, spectra: FrameSpectra, precision: str):
+    ``fft`` is any module-like object with ``rfft2(x)`` and ``irfft2(X, s=)`` (numpy.fft by
+    default; the benchmarks pass scipy.fft or pyFFTW's numpy interface).
+    """
+
+    def __init__(self, spectra: FrameSpectra, precision: str, fft=None):
         real, _ = _dtypes(precision)
         self.shape = spectra.shape
         self.dec = spectra.dec.astype(real)
         self.rec = spectra.rec.astype(real)
         self.scale = spectra.thresholds_scale
         self.real = real
+        self.fft = fft if fft is not None else np.fft
 
     def _rfft(self, x):
-        return np.fft.rfft2(x)
+        return self.fft.rfft2(x)
 
     def _irfft(self, x):
-        return np.fft.irfft2(x, s=self.shape).astype(self.real, copy=False)
+        return self.fft.irfft2(x, s=self.shape).astype(self.real, copy=False)
 
     def lowpass(self, x: np.ndarray) -> np.ndarray:
         """Analysis and synthesis with the low-pass channel only."""
@@ -123,12 +128,14 @@ def solve(
     *,
     precision: str = "float32",
     callback: Optional[Callable[[int, np.ndarray], None]] = None,
+    fft=None,
 ) -> np.ndarray:
     """Inpaint a batch of EPIs.
 
     data: (B, H, W) with the known pixels set and the others 0; mask: (H, W) or (B, H, W),
     1 where known.  Returns the reconstruction (B, H, W) in ``precision``.
-    ``callback(i, f)`` is called after each iteration (used by tests and benchmarks).
+    ``callback(i, f)`` is called after each iteration (used by tests and benchmarks);
+    ``fft`` replaces numpy.fft (see :class:`_Transform`).
     """
     real, _ = _dtypes(precision)
     g = np.asarray(data, dtype=real)
@@ -138,7 +145,7 @@ def solve(
         raise ValueError(f"EPI shape {g.shape[-2:]} does not match the spectra {spectra.shape}")
     m = np.broadcast_to(np.asarray(mask, dtype=real), g.shape)
     g = g * m
-    transform = _Transform(spectra, precision)
+    transform = _Transform(spectra, precision, fft)
     alpha = real(options.relaxation)
     levels = threshold_levels(options)
 

@@ -87,3 +87,10 @@ def test_bad_views_get_clear_errors():
         lfcl.reconstruct(bad, 2, disparity=(0, 1), backend="numpy")
     with pytest.raises(ValueError, match="shape"):
         lfcl.reconstruct(np.zeros((3, 4)), 2, disparity=(0, 1), backend="numpy")
+
+
+def test_blocks_of_rows_give_the_same_result_as_one_block():
+    inputs, _ = _scene_views(2, height=8, width=64)
+    one = lfcl.reconstruct(inputs, 2, disparity=(0, 3), backend="numpy", iterations=5)
+    blocks = lfcl.reconstruct(inputs, 2, disparity=(0, 3), backend="numpy", iterations=5, rows_per_block=3)
+    np.testing.assert_array_equal(one, blocks)
