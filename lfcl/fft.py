@@ -203,6 +203,98 @@ def axis_plan(context, n: int, dtype) -> AxisFFT:
     return _per_context(_AXIS_PLANS, context, (int(n), real_dtype(dtype).str), lambda: AxisFFT(context, n, dtype))
 
 
+class FusedAxisFFT:
+    """All radix stages of a length-N column FFT in one kernel (``kernels/fft_fused.cl``).
+
+    A work-group holds ``tc`` columns x N of both planes in local memory; the store can
+    transpose, so a 2-D transform is two kernels instead of one per stage plus a transpose.
+    One program per (fusion modes, transposed store), built on first use.
+    """
+
+    def __init__(self, context, n: int, dtype, tc: int):
+        self.context = context
+        self.n, self.tc = int(n), int(tc)
+        self.real = real_dtype(dtype)
+        self.stockham = axis_plan(context, n, dtype)  # shares its radices and twiddle table
+        radices = self.stockham.radices
+        self.g = max(self.n // r for r in radices)
+        stages, bufs = [], ("bufA", "bufB")
+        for i, (r, ns, off) in enumerate(self.stockham.passes):
+            stages.append(f"STAGE({r}, {ns}, {off}, {bufs[i % 2]}, {bufs[(i + 1) % 2]}, S)")
+        self._defines = (f"N={self.n}", f"TC={self.tc}", f"G={self.g}", f"NG={self.n // self.g}",
+                         f"FINAL={bufs[len(stages) % 2]}")
+        self._stages = " ".join(stages)
+        self._kernels = {}
+
+    def _kernel(self, inverse, lmode, smode, transpose_out):
+        key = (inverse, lmode, smode, transpose_out)
+        if key not in self._kernels:
+            cl = _cl()
+            defines = self._defines + (f"LM={lmode}", f"SM={smode}", f"TRANSPOSE_OUT={int(transpose_out)}")
+            source = f"#define STAGES(S) {self._stages}\n" + kernel_source("fft_fused.cl")
+            options = [f"-D{d}" for d in defines] + [f"-DREAL={'double' if self.real == np.float64 else 'float'}"]
+            if self.real == np.float64:
+                options.append("-DUSE_FP64")
+            per_ctx = _PROGRAMS.setdefault(self.context, {})
+            pkey = ("fft_fused.cl", self.real.str, defines, self._stages)
+            if pkey not in per_ctx:
+                per_ctx[pkey] = cl.Program(self.context, source).build(options=options)
+            self._kernels[key] = cl.Kernel(per_ctx[pkey], "fused_inv" if inverse else "fused_fwd")
+        return self._kernels[key]
+
+    def run(self, queue, src, dst, batch: int, columns: int, inverse: bool = False, *, tau=None,
+            load_filter=None, store_filter=None, accumulate=False, transpose_out=False):
+        """src (batch, N, C) planar -> dst, (batch, C, N) if transpose_out; src is kept."""
+        lmode = "THRESHOLD" if tau is not None else ("FILTER" if load_filter is not None else "PLAIN")
+        smode = "PLAIN" if store_filter is None else ("ACCUMULATE" if accumulate else "FILTER")
+        dummy = self.stockham._dummy
+        lbuf, loff = load_filter if load_filter is not None else (dummy, 0)
+        sbuf, soff = store_filter if store_filter is not None else (dummy, 0)
+        groups = -(-columns // self.tc)
+        self._kernel(inverse, lmode, smode, transpose_out)(
+            queue, (groups * self.tc, self.g, batch), (self.tc, self.g, 1), src, dst, self.stockham.twiddles,
+            np.int32(columns), self.real.type(tau or 0.0), lbuf, np.int64(loff), sbuf, np.int64(soff),
+        )
+        return dst
+
+
+def fused_tile(device, n: int, itemsize: int) -> Optional[int]:
+    """Columns per work-group for a fused length-n FFT on this device, or None (use passes).
+
+    Measured on PoCL's CPU device, the fused kernel is 2-5x slower than the Stockham
+    passes (its barriers split every stage into a separate work-item loop over a 1-4k
+    work-item group), so the per-device choice is: CPUs use passes, GPUs (on-chip local
+    memory) use the fused kernel wherever a tile of columns fits.
+    """
+    cl = _cl()
+    g = max(n // r for r in factorize(n))
+    is_cpu = bool(device.type & cl.device_type.CPU)
+    tc = 16 if is_cpu else 8
+    while tc >= 1:
+        if 4 * n * tc * itemsize <= device.local_mem_size - (0 if is_cpu else 1024) and tc * g <= device.max_work_group_size:
+            return tc
+        tc //= 2
+    return None
+
+
+def prefers_fused(device) -> bool:
+    """Whether the fused one-kernel-per-axis FFT is the default on this device (GPUs)."""
+    return not bool(device.type & _cl().device_type.CPU)
+
+
+_FUSED_PLANS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def fused_plan(context, n: int, dtype) -> Optional[FusedAxisFFT]:
+    """Cached :class:`FusedAxisFFT` for the context's device, or None where no tile fits."""
+
+    def make():
+        tc = fused_tile(context.devices[0], n, real_dtype(dtype).itemsize)
+        return FusedAxisFFT(context, n, dtype, tc) if tc else None
+
+    return _per_context(_FUSED_PLANS, context, (int(n), real_dtype(dtype).str), make)
+
+
 TILE = 16
 
 
@@ -222,12 +314,23 @@ class PairFFT2D:
     1 / (H W) into their filters).  Filters are real planes (W, H) in the spectrum layout.
     """
 
-    def __init__(self, context, shape: Sequence[int], dtype):
+    def __init__(self, context, shape: Sequence[int], dtype, fused: Optional[bool] = None):
         self.context = context
         self.h, self.w = int(shape[0]), int(shape[1])
         self.real = real_dtype(dtype)
         self.along_t = axis_plan(context, self.h, dtype)
         self.along_x = axis_plan(context, self.w, dtype)
+        # one kernel per axis where a tile of columns fits the device's local memory; by
+        # default only on GPUs (see fused_tile), fused=True forces it (tests), False never
+        self.fused_t = self.fused_x = None
+        if fused is None:
+            fused = None if prefers_fused(context.devices[0]) else False
+        if fused is not False:
+            self.fused_t = fused_plan(context, self.h, dtype)
+            self.fused_x = fused_plan(context, self.w, dtype)
+        self.fused = self.fused_t is not None and self.fused_x is not None
+        if fused and not self.fused:
+            raise ValueError(f"no fused FFT tile fits the device's local memory for {self.h} x {self.w}")
 
     @property
     def plane(self) -> int:
@@ -235,6 +338,10 @@ class PairFFT2D:
 
     def forward(self, queue, x, work, pairs: int, *, out=None, tau=None, store_filter=None, accumulate=False):
         """x (clobbered) -> spectrum in ``out`` (or in x / work: the buffer is returned)."""
+        if self.fused:
+            self.fused_t.run(queue, x, work, pairs, self.w, tau=tau, transpose_out=True)
+            return self.fused_x.run(queue, work, out if out is not None else x, pairs, self.h,
+                                    store_filter=store_filter, accumulate=accumulate)
         r1 = self.along_t.run(queue, x, work, x, pairs, self.w, tau=tau)
         other = work if r1 is x else x
         transpose_planes(queue, self.context, self.real, r1, other, 2 * pairs, self.h, self.w)
@@ -243,6 +350,10 @@ class PairFFT2D:
 
     def inverse(self, queue, spectrum, work_a, work_b, pairs: int, *, load_filter=None):
         """Spectrum (kept) -> planes in work_a or work_b (returned)."""
+        if self.fused:
+            self.fused_x.run(queue, spectrum, work_a, pairs, self.h, inverse=True, load_filter=load_filter,
+                             transpose_out=True)
+            return self.fused_t.run(queue, work_a, work_b, pairs, self.w, inverse=True)
         r1 = self.along_x.run(queue, spectrum, work_a, work_b, pairs, self.h, inverse=True, load_filter=load_filter)
         other = work_b if r1 is work_a else work_a
         transpose_planes(queue, self.context, self.real, r1, other, 2 * pairs, self.w, self.h)
@@ -252,10 +363,10 @@ class PairFFT2D:
 _PAIR_PLANS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
-def pair_plan(context, shape, dtype) -> PairFFT2D:
-    """Cached :class:`PairFFT2D` per (context, shape, precision)."""
-    key = (int(shape[0]), int(shape[1]), real_dtype(dtype).str)
-    return _per_context(_PAIR_PLANS, context, key, lambda: PairFFT2D(context, shape, dtype))
+def pair_plan(context, shape, dtype, fused: Optional[bool] = None) -> PairFFT2D:
+    """Cached :class:`PairFFT2D` per (context, shape, precision, kernel choice)."""
+    key = (int(shape[0]), int(shape[1]), real_dtype(dtype).str, fused)
+    return _per_context(_PAIR_PLANS, context, key, lambda: PairFFT2D(context, shape, dtype, fused))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -76,3 +76,41 @@ def test_factorize_prefers_radix_8_and_rejects_other_primes():
     assert factorize(1) == [1]
     with pytest.raises(ValueError, match="2\\^a 3\\^b 5\\^c"):
         factorize(14)
+
+
+@pytest.mark.parametrize("fused", [False, True], ids=["passes", "fused"])
+@pytest.mark.parametrize("shape", [(4, 24, 40), (2, 90, 60), (2, 64, 125), (2, 1, 8)], ids=lambda s: "x".join(map(str, s)))
+def test_both_kernel_paths_of_the_pair_transform(cl_queue, dtype, shape, fused):
+    """The multi-pass (CPU default) and the fused local-memory path (GPU default), with fusions."""
+    pyopencl = pytest.importorskip("pyopencl")
+    from lfcl.fft import PairFFT2D
+
+    b, h, w = shape
+    plan = PairFFT2D(cl_queue.context, (h, w), dtype, fused=fused)
+    assert plan.fused == fused
+    rng = np.random.default_rng(3)
+    x = rng.standard_normal(shape).astype(dtype)
+    filt = rng.standard_normal((w, h)).astype(dtype)
+    mf = pyopencl.mem_flags
+    xd = pyopencl.Buffer(cl_queue.context, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=x)
+    work = pyopencl.Buffer(cl_queue.context, mf.READ_WRITE, x.nbytes)
+    out = pyopencl.Buffer(cl_queue.context, mf.READ_WRITE, x.nbytes)
+    fb = pyopencl.Buffer(cl_queue.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=filt)
+    tau = 0.5
+    plan.forward(cl_queue, xd, work, b // 2, out=out, tau=tau, store_filter=(fb, 0))
+    got = np.empty_like(x)
+    pyopencl.enqueue_copy(cl_queue, got, out)
+    thr = np.where(np.abs(x) > tau, x, 0).astype(np.float64)
+    z = thr[0::2] + 1j * thr[1::2]
+    ref = np.fft.fft2(z).transpose(0, 2, 1) * filt  # transposed layout, filtered
+    g = got.reshape(b // 2, 2, w, h)
+    assert _rel(g[:, 0] + 1j * g[:, 1], ref) < 10 * _bound(dtype, shape)
+    # inverse with a load filter returns the planes of ifft2(spectrum * filt) * H W
+    spec = pyopencl.Buffer(cl_queue.context, mf.READ_WRITE | mf.COPY_HOST_PTR,
+                           hostbuf=np.ascontiguousarray(np.stack([ref.real, ref.imag], 1).astype(dtype)))
+    res = plan.inverse(cl_queue, spec, xd, work, b // 2, load_filter=(fb, 0))
+    back = np.empty_like(x)
+    pyopencl.enqueue_copy(cl_queue, back, res)
+    expect = np.fft.ifft2((ref * filt).transpose(0, 2, 1)) * h * w
+    bb = back.reshape(b // 2, 2, h, w)
+    assert _rel(bb[:, 0] + 1j * bb[:, 1], expect) < 10 * _bound(dtype, shape)
