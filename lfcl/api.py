@@ -113,6 +113,7 @@ def reconstruct_with_info(
     lambda_min: float = 0.02,
     schedule: str = "linear",
     tolerance: float = 0.0,
+    init: str = "interp",
     shear: str = "cubic",
     fft_size: str = "smooth",
     scales: Optional[int] = None,
@@ -138,6 +139,7 @@ def reconstruct_with_info(
         lambda_min=lambda_min,
         schedule=schedule,
         tolerance=tolerance,
+        init=init,
     )
     drange = _parse_disparity(disparity)
     source = "given"
@@ -244,7 +246,7 @@ def reconstruct(
     backend: "numpy" (reference) or "opencl" (default when an OpenCL device exists).
     device: anything :func:`lfcl.device.get_queue` accepts (name, "0:1", Device, Context,
     CommandQueue).  method: "dore" (accelerated, 30 iterations) or "iht" (plain, 100).
-    Further keyword options: lambda_max, lambda_min, schedule, tolerance, shear, fft_size,
+    Further keyword options: lambda_max, lambda_min, schedule, tolerance, init, shear, fft_size,
     scales, dense_step, min_height, rows_per_block, memory_budget.
 
     Returns the (n - 1) * rate + 1 views in the input's dtype; captured views unchanged.

@@ -59,6 +59,8 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--lambda-min", type=_finite_float, default=0.02, help="last threshold level (default 0.02)")
     g.add_argument("--schedule", choices=["linear", "exponential"], default="linear")
     g.add_argument("--tolerance", type=_finite_float, default=0.0, help="stop early when the relative change is below this")
+    g.add_argument("--init", choices=["interp", "lowpass"], default="interp",
+                   help="first estimate: interpolation along the sheared EPI (default) or Gao's low-pass")
     g.add_argument("--shear", choices=["cubic", "linear", "nearest"], default="cubic", help="pre/post-shear interpolation")
     g.add_argument("--fft-size", choices=["smooth", "pow2"], default="smooth", help="EPI padding: 2^a3^b5^c or 2^a")
     g.add_argument("--scales", type=_positive_int, help="frame scales J (default: the smallest the disparity needs)")
@@ -175,7 +177,7 @@ def cmd_reconstruct(args) -> int:
     result = reconstruct_with_info(
         views, args.rate, disparity=disparity, backend=args.backend, device=args.device, method=args.method,
         iterations=args.iterations, precision=args.precision, progress=progress, lambda_max=args.lambda_max,
-        lambda_min=args.lambda_min, schedule=args.schedule, tolerance=args.tolerance, shear=args.shear,
+        lambda_min=args.lambda_min, schedule=args.schedule, tolerance=args.tolerance, init=args.init, shear=args.shear,
         fft_size=args.fft_size, scales=args.scales,
     )
     if result.disparity_source == "estimated":
@@ -217,6 +219,7 @@ def cmd_reconstruct(args) -> int:
         "parameters": {"method": result.options.method, "iterations": result.options.iterations,
                        "lambda_max": result.options.lambda_max, "lambda_min": result.options.lambda_min,
                        "schedule": result.options.schedule, "tolerance": result.options.tolerance,
+                       "init": result.options.init,
                        "precision": result.precision, "shear": plan.shear, "fft_size": args.fft_size},
         "backend": result.backend,
         "device": result.device,

@@ -26,7 +26,7 @@ import numpy as np
 from .device import device_label, get_queue, has_fp64
 from .epi import EPIPlan
 from .fft import PairFFT2D, get_kernel, pair_plan
-from .reference import DORE_EPS, SolverOptions, threshold_levels
+from .reference import DORE_EPS, SolverOptions, interpolated_start, threshold_levels
 from .shearlets import FrameSpectra
 
 __all__ = ["OpenCLSolver", "DeviceFilters", "device_filters", "solve_on_device"]
@@ -215,12 +215,17 @@ class _Engine:
         cl.enqueue_copy(q, ws.g, self._upload, is_blocking=False)
         gsize = (w, h, b)
         f, f1, f2, f_new = ws.f
-        # f0 = low-pass(g): analysis + synthesis with the low-pass channel only
         pairs = b // 2
-        cl.enqueue_copy(q, ws.x, ws.g, byte_count=b * h * w * self.real.itemsize)
-        fft.forward(q, ws.x, ws.work[0], pairs, out=ws.spectrum)
-        res = fft.inverse(q, ws.spectrum, ws.work[0], ws.work[1], pairs, load_filter=(self.filters.lowpass, 0))
         nbytes = b * h * w * self.real.itemsize
+        if self.options.init == "lowpass":  # f0 = low-pass(g): analysis + synthesis, low-pass channel only
+            cl.enqueue_copy(q, ws.x, ws.g, byte_count=nbytes)
+            fft.forward(q, ws.x, ws.work[0], pairs, out=ws.spectrum)
+            res = fft.inverse(q, ws.spectrum, ws.work[0], ws.work[1], pairs, load_filter=(self.filters.lowpass, 0))
+        else:
+            known = np.arange(self.known) * self.step + self.top
+            self._upload_f0 = np.ascontiguousarray(interpolated_start(self._upload, known), dtype=self.real)
+            cl.enqueue_copy(q, ws.work[0], self._upload_f0, is_blocking=False)
+            res = ws.work[0]
         for dst in (f, f1, f2):
             cl.enqueue_copy(q, dst, res, byte_count=nbytes)
         self.k_data(q, gsize, None, f, ws.g, ws.row_mask, ws.x, self.alpha)

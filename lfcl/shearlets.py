@@ -28,7 +28,7 @@ import numpy as np
 __all__ = ["Frame", "FrameSpectra", "build_frame", "frame_spectra", "kernel_size", "MAX_SCALES"]
 
 MAX_SCALES = 6
-_FRAME_VERSION = 1  # bump when the construction changes: invalidates disk caches
+_FRAME_VERSION = 2  # bump when the construction changes: invalidates disk caches
 
 #: ShearLab's default 1-D QMF: the 9-tap maximally flat low-pass (MATLAB
 #: ``design(fdesign.lowpass('N,F3db', 8, 0.5), 'maxflat')``).
@@ -384,15 +384,33 @@ def _padded_spectra(kernels: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     return np.ascontiguousarray(spectra.real)
 
 
+def stabilised_dual(dec: np.ndarray, rec: np.ndarray) -> np.ndarray:
+    """Scale the synthesis spectra down where the partition sum_k dec_k rec_k exceeds 1.
+
+    The authors' dual is exact on the kSize x kSize grid, but zero-padded to an EPI size
+    its partition of unity overshoots to 1.2 - 1.35 at some frequencies (where the
+    denominator of the dual was tiny).  Iterated with low thresholds, S* S then amplifies
+    those frequencies geometrically and IHT / DORE diverge after a few hundred iterations
+    (tests/test_extremes.py).  Capping the partition at 1 there makes S* S non-expansive
+    and leaves the wedge, where it is ~1, untouched.
+    """
+    partition = np.einsum("khw,khw->hw", dec, rec)
+    return rec * np.where(partition > 1.0, 1.0 / np.maximum(partition, 1e-30), 1.0)[None]
+
+
 @functools.lru_cache(maxsize=16)
 def frame_spectra(scales: int, shape: tuple[int, int]) -> FrameSpectra:
-    """Spectra of the J-scale frame zero-padded (centred) to an EPI of size H x W, float64."""
+    """Spectra of the J-scale frame zero-padded (centred) to an EPI of size H x W, float64.
+
+    The synthesis spectra are stabilised (:func:`stabilised_dual`)."""
     h, w = int(shape[0]), int(shape[1])
     frame = build_frame(scales)
     key = hashlib.sha1(f"{scales}-{h}-{w}-{_FRAME_VERSION}".encode()).hexdigest()[:12]
 
     def builder():
-        return {"dec": _padded_spectra(frame.dec, (h, w)), "rec": _padded_spectra(frame.rec, (h, w))}
+        dec = _padded_spectra(frame.dec, (h, w))
+        rec = _padded_spectra(frame.rec, (h, w))
+        return {"dec": dec, "rec": stabilised_dual(dec, rec)}
 
     arrays = _load_or_build(f"spectra_J{scales}_{h}x{w}_{key}.npz", builder)
     for a in arrays.values():
