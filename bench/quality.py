@@ -65,7 +65,7 @@ def published_options(drange: float, rate: int) -> dict:
     return dict(shear="nearest", min_height=256, scales=scales, dense_step=2**scales)
 
 
-def run_case(scene: str, rate: int, bands: list[slice], backend: str | None) -> dict:
+def run_case(scene: str, rate: int, bands: list[slice], backend: str | None, published: bool = True) -> dict:
     folder = read_folder(DATA / scene)
     full = folder.views
     n_in = (len(full) - 1) // rate + 1
@@ -77,7 +77,9 @@ def run_case(scene: str, rate: int, bands: list[slice], backend: str | None) -> 
     else:
         disparity, source = estimate_disparity(inputs_all), "estimated"
     drange = disparity[1] - disparity[0]
-    variants = {"lfcl": {}, "published": published_options(drange, rate)}
+    variants = {"lfcl": {}}
+    if published:
+        variants["published"] = published_options(drange, rate)
     results = {"scene": scene, "rate": rate, "views_in": n_in, "disparity": disparity, "disparity_source": source,
                "rows": [[b.start, b.stop] for b in bands]}
     for name, opts in variants.items():
@@ -103,6 +105,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scenes", help="comma-separated subset of " + ", ".join(CASES))
     ap.add_argument("--rates", help="comma-separated subset of the rates")
+    ap.add_argument("--no-published", action="store_true", help="skip the published-pipeline emulation")
     ap.add_argument("--bands", type=int, default=2)
     ap.add_argument("--rows", type=int, default=16)
     ap.add_argument("--backend", choices=["opencl", "numpy"])
@@ -120,12 +123,12 @@ def main(argv=None) -> int:
         for rate in CASES[scene]:
             if rates_filter and rate not in rates_filter:
                 continue
-            r = run_case(scene, rate, bands, args.backend)
+            r = run_case(scene, rate, bands, args.backend, not args.no_published)
             rows.append(r)
             print(
                 f"{scene} x{rate}: disparity {r['disparity'][0]:+.2f}..{r['disparity'][1]:+.2f} ({r['disparity_source']}) "
                 f"lfcl {r['lfcl']['psnr_mean']:.2f}/{r['lfcl']['psnr_min']:.2f} dB {r['lfcl']['seconds']} s | "
-                f"published {r['published']['psnr_mean']:.2f} | blend {r['blend']['psnr_mean']:.2f}",
+                f"published {r.get('published', {}).get('psnr_mean', float('nan')):.2f} | blend {r['blend']['psnr_mean']:.2f}",
                 file=sys.stderr, flush=True,
             )
     out = Path(args.out)
@@ -135,14 +138,15 @@ def main(argv=None) -> int:
           f"published PSNR mean | blend PSNR mean / min | blend SSIM | lfcl - blend |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
-        lf, pb, bl = r["lfcl"], r["published"], r["blend"]
+        lf, pb, bl = r["lfcl"], r.get("published", {"psnr_mean": float("nan")}), r["blend"]
         print(f"| {r['scene']} | x{r['rate']} | {r['disparity'][0]:+.1f} .. {r['disparity'][1]:+.1f} ({r['disparity_source']}) | "
               f"{lf['psnr_mean']:.2f} / {lf['psnr_min']:.2f} | {lf['ssim']:.4f} | {lf['seconds']:.1f} | {pb['psnr_mean']:.2f} | "
               f"{bl['psnr_mean']:.2f} / {bl['psnr_min']:.2f} | {bl['ssim']:.4f} | {lf['psnr_mean'] - bl['psnr_mean']:+.2f} |")
     device = rows[0]["lfcl"]["device"] if rows else "-"
     print(f"\nDevice: {device}. Bands: {args.bands} x {args.rows} image rows per scene.")
     print(json.dumps({"quality": [{k: r[k] for k in ("scene", "rate")} | {
-        "lfcl": r["lfcl"]["psnr_mean"], "published": r["published"]["psnr_mean"], "blend": r["blend"]["psnr_mean"]}
+        "lfcl": r["lfcl"]["psnr_mean"], "published": r.get("published", {}).get("psnr_mean"),
+        "blend": r["blend"]["psnr_mean"]}
         for r in rows]}))
     return 0
 

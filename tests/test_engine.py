@@ -106,3 +106,25 @@ def test_float64_on_a_device_without_it_is_refused(cl_queue, monkeypatch):
     inputs, _ = _scene()
     with pytest.raises(ValueError, match="no float64 support"):
         lfcl.reconstruct(inputs, 4, disparity=(0, 3), backend="opencl", device=cl_queue, precision="float64")
+
+
+def test_no_opencl_platform_gives_install_advice(monkeypatch, capsys):
+    import pyopencl as cl
+
+    import lfcl.device as device
+    from lfcl.cli import main
+
+    def no_platforms():
+        raise cl.Error("clGetPlatformIDs failed: PLATFORM_NOT_FOUND_KHR")
+
+    monkeypatch.setattr(cl, "get_platforms", no_platforms)
+    monkeypatch.setattr(device, "_QUEUES", {})
+    with pytest.raises(device.NoOpenCLError, match="pyopencl\\[pocl\\]"):
+        device.get_queue(None)
+    assert main(["devices"]) == 2
+    err = capsys.readouterr().err
+    assert "no OpenCL platform found" in err and "OCL_ICD_VENDORS" in err and "Traceback" not in err
+    # the API falls back to NumPy when no device exists and none was asked for
+    inputs, _ = _scene()
+    info = lfcl.reconstruct_with_info(inputs, 4, disparity=(0, 3), iterations=2)
+    assert info.backend == "numpy"
