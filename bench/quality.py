@@ -6,6 +6,7 @@ ground truth.  Reported per case: mean and min PSNR over the left-out views (RGB
 
 * lfcl (defaults: sub-pixel cubic shears, tight FFT sizes, DORE-30) on the default device;
 * the published pipeline as lfcl can emulate it: rounded pre/post shifts, a 256-row EPI,
+  Gao's low-pass start, the authors' dual frame as is (lfcl caps its partition of unity),
   D = 2^J dense rows per gap (the authors' J = 3 frame for ranges up to 8 px), DORE-30;
 * linear blending of the two nearest inputs.
 
@@ -62,7 +63,7 @@ def score(views: np.ndarray, truth: np.ndarray, rate: int) -> dict:
 
 def published_options(drange: float, rate: int) -> dict:
     scales = max(3, math.ceil(math.log2(max(drange, 1.0))))
-    return dict(shear="nearest", min_height=256, scales=scales, dense_step=2**scales)
+    return dict(shear="nearest", min_height=256, scales=scales, dense_step=2**scales, init="lowpass", dual="authors")
 
 
 def run_case(scene: str, rate: int, bands: list[slice], backend: str | None, published: bool = True) -> dict:

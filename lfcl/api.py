@@ -121,6 +121,7 @@ def reconstruct_with_info(
     min_height: Optional[int] = None,
     rows_per_block: Optional[int] = None,
     memory_budget: float = 512e6,
+    dual: str = "stabilised",
 ) -> Reconstruction:
     """Like :func:`reconstruct` but also returns the plan, disparity, device and timing."""
     start = time.perf_counter()
@@ -159,7 +160,9 @@ def reconstruct_with_info(
         return Reconstruction(arr.copy(), plan, drange, source, options, precision, solver.name, solver.device_name, elapsed)
 
     floats = _to_float(arr)
-    spectra = frame_spectra(plan.scales, (plan.epi_height, plan.epi_width))
+    if dual not in ("stabilised", "authors"):
+        raise ValueError(f"dual must be 'stabilised' or 'authors', got {dual!r}")
+    spectra = frame_spectra(plan.scales, (plan.epi_height, plan.epi_width), dual == "stabilised")
     pre = plan.pre_shear_positions()
     post = plan.post_shear_positions()
     out = np.empty((plan.output_views, h, w, c), dtype=arr.dtype)
@@ -247,7 +250,8 @@ def reconstruct(
     device: anything :func:`lfcl.device.get_queue` accepts (name, "0:1", Device, Context,
     CommandQueue).  method: "dore" (accelerated, 30 iterations) or "iht" (plain, 100).
     Further keyword options: lambda_max, lambda_min, schedule, tolerance, init, shear, fft_size,
-    scales, dense_step, min_height, rows_per_block, memory_budget.
+    scales, dense_step, min_height, rows_per_block, memory_budget, dual ("stabilised" or the
+    authors' unmodified "authors").
 
     Returns the (n - 1) * rate + 1 views in the input's dtype; captured views unchanged.
     """

@@ -87,7 +87,7 @@ _FILTERS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 def device_filters(context, spectra: FrameSpectra, dtype) -> DeviceFilters:
     """Upload (once per context, frame, EPI size, precision) the filter spectra."""
     per_ctx = _FILTERS.setdefault(context, {})
-    key = (spectra.scales, tuple(spectra.shape), np.dtype(dtype).str)
+    key = (spectra.scales, tuple(spectra.shape), np.dtype(dtype).str, spectra.stabilised)
     if key not in per_ctx:
         if len(per_ctx) >= 4:  # keep device memory bounded across many EPI sizes
             per_ctx.pop(next(iter(per_ctx)))

@@ -28,7 +28,7 @@ import numpy as np
 __all__ = ["Frame", "FrameSpectra", "build_frame", "frame_spectra", "kernel_size", "MAX_SCALES"]
 
 MAX_SCALES = 6
-_FRAME_VERSION = 2  # bump when the construction changes: invalidates disk caches
+_FRAME_VERSION = 3  # bump when the construction changes: invalidates disk caches
 
 #: ShearLab's default 1-D QMF: the 9-tap maximally flat low-pass (MATLAB
 #: ``design(fdesign.lowpass('N,F3db', 8, 0.5), 'maxflat')``).
@@ -366,6 +366,7 @@ class FrameSpectra:
     dec: np.ndarray
     rec: np.ndarray
     thresholds_scale: np.ndarray
+    stabilised: bool = True
 
     @property
     def channels(self) -> int:
@@ -399,10 +400,11 @@ def stabilised_dual(dec: np.ndarray, rec: np.ndarray) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=16)
-def frame_spectra(scales: int, shape: tuple[int, int]) -> FrameSpectra:
+def frame_spectra(scales: int, shape: tuple[int, int], stabilised: bool = True) -> FrameSpectra:
     """Spectra of the J-scale frame zero-padded (centred) to an EPI of size H x W, float64.
 
-    The synthesis spectra are stabilised (:func:`stabilised_dual`)."""
+    The synthesis spectra are stabilised (:func:`stabilised_dual`) unless ``stabilised`` is
+    False (the authors' dual as is, for reproducing the published pipeline)."""
     h, w = int(shape[0]), int(shape[1])
     frame = build_frame(scales)
     key = hashlib.sha1(f"{scales}-{h}-{w}-{_FRAME_VERSION}".encode()).hexdigest()[:12]
@@ -410,10 +412,11 @@ def frame_spectra(scales: int, shape: tuple[int, int]) -> FrameSpectra:
     def builder():
         dec = _padded_spectra(frame.dec, (h, w))
         rec = _padded_spectra(frame.rec, (h, w))
-        return {"dec": dec, "rec": stabilised_dual(dec, rec)}
+        return {"dec": dec, "rec": rec, "rec_stabilised": stabilised_dual(dec, rec)}
 
     arrays = _load_or_build(f"spectra_J{scales}_{h}x{w}_{key}.npz", builder)
     for a in arrays.values():
         a.setflags(write=False)
     scale = frame.weights * frame.size / np.sqrt(h * w)
-    return FrameSpectra(scales, (h, w), arrays["dec"], arrays["rec"], scale)
+    rec = arrays["rec_stabilised"] if stabilised else arrays["rec"]
+    return FrameSpectra(scales, (h, w), arrays["dec"], rec, scale, bool(stabilised))

@@ -91,3 +91,14 @@ def test_bad_scale_count_is_refused():
         build_frame(7)
     with pytest.raises(ValueError, match="smaller than the frame"):
         frame_spectra(3, (32, 128))
+
+
+def test_stabilised_dual_caps_the_partition_at_one_and_keeps_the_authors_elsewhere():
+    auth = frame_spectra(1, (20, 54), stabilised=False)
+    stab = frame_spectra(1, (20, 54))
+    p_auth = (auth.dec * auth.rec).sum(0)
+    p_stab = (stab.dec * stab.rec).sum(0)
+    assert p_auth.max() > 1.1  # zero-padding makes the authors' partition overshoot
+    assert p_stab.max() <= 1.0 + 1e-12
+    fine = p_auth <= 1.0
+    np.testing.assert_array_equal(stab.rec[:, fine], auth.rec[:, fine])
