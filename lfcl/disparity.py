@@ -79,13 +79,16 @@ def estimate_disparity(
     *,
     max_disparity: int | None = None,
     pairs: int = 3,
-    percentiles: tuple[float, float] = (1.0, 99.0),
+    percentiles: tuple[float, float] = (5.0, 95.0),
     margin: float = 0.5,
 ) -> tuple[float, float]:
     """Estimate (dmin, dmax) in px between consecutive views of a row.
 
     views: (n, H, W) or (n, H, W, C).  ``max_disparity`` bounds the search (default W / 8,
-    at most 48 px, widened automatically when matches pile up at the bound).
+    at most 48 px).  The 5th-95th percentiles (plus ``margin``) rather than the extremes:
+    content outside the range degrades gracefully, while a range widened by a few outliers
+    costs everyone (Amethyst x4, a central band: 33.1 dB with the 1st-99th percentile range,
+    35.4 dB with the 5th-95th, blending 32.5 dB).
     """
     gray = _gray(views)
     n, h, w = gray.shape
