@@ -94,7 +94,7 @@ def main(argv=None) -> int:
             row["opencl_ms"] = 1e3 * (time.perf_counter() - t0) / (args.batch * args.iterations)
             nb = args.numpy_batch
             for name, peer in peers.items():
-                solve(data[:1], mask, spectra, SolverOptions(iterations=1), fft=peer)  # plans, caches
+                solve(data[:nb], mask, spectra, SolverOptions(iterations=1), fft=peer)  # plans (same shapes), caches
                 t0 = time.perf_counter()
                 solve(data[:nb], mask, spectra, opts, fft=peer)
                 row[f"{name}_ms"] = 1e3 * (time.perf_counter() - t0) / (nb * args.iterations)

@@ -52,8 +52,8 @@ POINTS = {
     "linear shear": dict(shear="linear"),
     "EPI height 256": dict(min_height=256),
     "lowpass init": dict(init="lowpass"),
-    "lambda_min 0.002, 60 it": dict(lambda_min=0.002, iterations=60),
-    "lambda_min 1e-4, 60 it": dict(lambda_min=1e-4, iterations=60),
+    "lambda_min 0.002 60 it": dict(lambda_min=0.002, iterations=60),
+    "lambda_min 1e-4 60 it": dict(lambda_min=1e-4, iterations=60),
     "early stop 1e-3": dict(iterations=200, tolerance=1e-3),
 }
 
