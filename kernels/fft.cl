@@ -69,36 +69,6 @@
         STORE_##SM(v##t##r, v##t##i, e);                                                         \
     }
 
-#define LOAD_PLAIN(re, im, e)
-#define LOAD_THRESHOLD(re, im, e)                                                                \
-    {                                                                                            \
-        re = hard_threshold(re, tau);                                                            \
-        im = hard_threshold(im, tau);                                                            \
-    }
-#define LOAD_FILTER(re, im, e)                                                                   \
-    {                                                                                            \
-        const real_t f_ = lfilt[lfoff + (e)];                                                    \
-        re *= f_;                                                                                \
-        im *= f_;                                                                                \
-    }
-#define STORE_PLAIN(re, im, e)                                                                   \
-    {                                                                                            \
-        out[base + (e)] = re;                                                                    \
-        out[base + plane + (e)] = im;                                                            \
-    }
-#define STORE_FILTER(re, im, e)                                                                  \
-    {                                                                                            \
-        const real_t f_ = sfilt[sfoff + (e)];                                                    \
-        out[base + (e)] = re * f_;                                                               \
-        out[base + plane + (e)] = im * f_;                                                       \
-    }
-#define STORE_ACCUMULATE(re, im, e)                                                              \
-    {                                                                                            \
-        const real_t f_ = sfilt[sfoff + (e)];                                                    \
-        out[base + (e)] += re * f_;                                                              \
-        out[base + plane + (e)] += im * f_;                                                      \
-    }
-
 #define STOCKHAM_MODES(R, DIR, SIGN)                                                             \
     STOCKHAM(fft_r##R##_##DIR##_PLAIN_PLAIN, R, SIGN, PLAIN, PLAIN)                          \
     STOCKHAM(fft_r##R##_##DIR##_THRESHOLD_PLAIN, R, SIGN, THRESHOLD, PLAIN)                  \

@@ -126,3 +126,36 @@ inline real_t hard_threshold(real_t v, real_t tau) { return (v > tau || v < -tau
         v3r = p2r - q2r;                                                                         \
         v3i = p2i - q2i;                                                                         \
     }
+
+/* Load / store fusions shared by fft.cl and fft_fused.cl.  In scope: tau, lfilt, lfoff (loads)
+ * and out, base, plane, sfilt, sfoff (stores); e is the element's index within a plane. */
+#define LOAD_PLAIN(re, im, e)
+#define LOAD_THRESHOLD(re, im, e)                                                                \
+    {                                                                                            \
+        re = hard_threshold(re, tau);                                                            \
+        im = hard_threshold(im, tau);                                                            \
+    }
+#define LOAD_FILTER(re, im, e)                                                                   \
+    {                                                                                            \
+        const real_t f_ = lfilt[lfoff + (e)];                                                    \
+        re *= f_;                                                                                \
+        im *= f_;                                                                                \
+    }
+#define STORE_PLAIN(re, im, e)                                                                   \
+    {                                                                                            \
+        out[base + (e)] = re;                                                                    \
+        out[base + plane + (e)] = im;                                                            \
+    }
+#define STORE_FILTER(re, im, e)                                                                  \
+    {                                                                                            \
+        const real_t f_ = sfilt[sfoff + (e)];                                                    \
+        out[base + (e)] = re * f_;                                                               \
+        out[base + plane + (e)] = im * f_;                                                       \
+    }
+#define STORE_ACCUMULATE(re, im, e)                                                              \
+    {                                                                                            \
+        const real_t f_ = sfilt[sfoff + (e)];                                                    \
+        out[base + (e)] += re * f_;                                                              \
+        out[base + plane + (e)] += im * f_;                                                      \
+    }
+

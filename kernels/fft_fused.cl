@@ -62,18 +62,10 @@
         bufAr[n * TC + lc] = re;                                                                 \
         bufAi[n * TC + lc] = im;                                                                 \
     }
-#define FLOAD_PLAIN(re, im, e)
-#define FLOAD_THRESHOLD(re, im, e)                                                               \
-    {                                                                                            \
-        re = hard_threshold(re, tau);                                                            \
-        im = hard_threshold(im, tau);                                                            \
-    }
+#define FLOAD_PLAIN LOAD_PLAIN
+#define FLOAD_THRESHOLD LOAD_THRESHOLD
 #define FLOAD_FILTER(re, im, e)                                                                  \
-    if (c < C) {                                                                                 \
-        const real_t f_ = lfilt[lfoff + (e)];                                                    \
-        re *= f_;                                                                                \
-        im *= f_;                                                                                \
-    }
+    if (c < C) LOAD_FILTER(re, im, e) /* padding columns of the last tile have no filter */
 
 /* global store u: the output element (row, col) = (n, c) or, transposed, (c, n) */
 #if TRANSPOSE_OUT
@@ -83,7 +75,7 @@
         const int l2 = t / N, n = t - l2 * N;                                                    \
         if (c0 + l2 < C) {                                                                       \
             const size_t e = (size_t)(c0 + l2) * N + n;                                          \
-            CAT(FSTORE_, SM)(CAT(FINAL, r)[n * TC + l2], CAT(FINAL, i)[n * TC + l2], e);              \
+            CAT(STORE_, SM)(CAT(FINAL, r)[n * TC + l2], CAT(FINAL, i)[n * TC + l2], e);              \
         }                                                                                        \
     }
 #else
@@ -92,28 +84,10 @@
         const int n = ly + u * G;                                                                \
         if (c < C) {                                                                             \
             const size_t e = (size_t)n * C + c;                                                  \
-            CAT(FSTORE_, SM)(CAT(FINAL, r)[n * TC + lc], CAT(FINAL, i)[n * TC + lc], e);              \
+            CAT(STORE_, SM)(CAT(FINAL, r)[n * TC + lc], CAT(FINAL, i)[n * TC + lc], e);              \
         }                                                                                        \
     }
 #endif
-#define FSTORE_PLAIN(re, im, e)                                                                  \
-    {                                                                                            \
-        out[base + (e)] = re;                                                                    \
-        out[base + plane + (e)] = im;                                                            \
-    }
-#define FSTORE_FILTER(re, im, e)                                                                 \
-    {                                                                                            \
-        const real_t f_ = sfilt[sfoff + (e)];                                                    \
-        out[base + (e)] = (re) * f_;                                                             \
-        out[base + plane + (e)] = (im) * f_;                                                     \
-    }
-#define FSTORE_ACCUMULATE(re, im, e)                                                             \
-    {                                                                                            \
-        const real_t f_ = sfilt[sfoff + (e)];                                                    \
-        out[base + (e)] += (re) * f_;                                                            \
-        out[base + plane + (e)] += (im) * f_;                                                    \
-    }
-
 #define FUSED_KERNEL(NAME, S)                                                                    \
     __kernel __attribute__((reqd_work_group_size(TC, G, 1))) void NAME(                          \
         __global const real_t *restrict in, __global real_t *restrict out,                       \

@@ -10,17 +10,12 @@
  * of the reductions (a power of two).
  */
 
-#ifndef REAL
-#define REAL float
-#endif
-#if defined(USE_FP64)
-#pragma OPENCL EXTENSION cl_khr_fp64 : enable
-#endif
+/* precision: real_t and the fp64 pragma */
+#include "fft_common.cl"
+
 #ifndef WG
 #define WG 64
 #endif
-
-typedef REAL real_t;
 
 /* x = f + alpha * m * (g - f); optionally also copies f to f_copy (used to seed the history). */
 __kernel void data_step(__global const real_t *restrict f, __global const real_t *restrict g,
