@@ -318,7 +318,8 @@ def cmd_demo(args) -> int:
     for k, p in enumerate(positions):
         write_image(full / f"{k + 1:04d}.png", np.rint(scene.render(p) * 255).astype(np.uint8))
     print(f"lfcl demo: wrote {len(positions)} synthetic views to {full} (layers at 0, 2, 4 px between the input views)", file=sys.stderr)
-    argv = ["reconstruct", str(full), "-o", str(out), "--rate", str(rate), "--every", str(rate)]
+    # the scene's disparity range is known exactly: 0 .. 4 px between input views
+    argv = ["reconstruct", str(full), "-o", str(out), "--rate", str(rate), "--every", str(rate), "--disparity", "0", "4"]
     if args.backend:
         argv += ["--backend", args.backend]
     if args.device:

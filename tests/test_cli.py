@@ -97,3 +97,13 @@ def test_an_interrupted_write_leaves_no_partial_image(tmp_path, monkeypatch):
     with pytest.raises(Boom):
         write_image(tmp_path / "x.png", np.zeros((4, 4, 3), np.uint8))
     assert list(tmp_path.iterdir()) == []
+
+
+def test_the_readme_demo_runs_and_beats_blending(tmp_path, capsys):
+    assert main(["demo", str(tmp_path / "demo")]) == 0
+    out = capsys.readouterr().out
+    line = [l for l in out.splitlines() if "PSNR mean" in l][0]
+    lfcl_psnr = float(line.split("PSNR mean ")[1].split(" dB")[0])
+    blend_psnr = float(line.split("linear blending ")[1].split(" dB")[0])
+    assert lfcl_psnr > blend_psnr + 3
+    assert len(list((tmp_path / "demo" / "dense").glob("*.png"))) == 17
