@@ -88,21 +88,22 @@ def complex_dtype(dtype) -> np.dtype:
     return np.dtype(np.complex128) if real_dtype(dtype) == np.float64 else np.dtype(np.complex64)
 
 
-def get_program(context, name: str, dtype, defines: tuple = ()):
-    """Build (once per context, file, precision and defines) a program from ``kernels/NAME``.
+def get_program(context, name: str, dtype, defines: tuple = (), prefix: str = ""):
+    """Build (once per context, file, precision, defines and prefix) a program from ``kernels/NAME``.
 
     Specialised with ``-DREAL=float|double`` (``-DUSE_FP64`` for double) and ``defines``
-    (``("WG=64", ...)``).  PoCL keeps built binaries in ``POCL_CACHE_DIR`` across runs.
+    (``("WG=64", ...)``); ``prefix`` is source put first, for a macro too long for -D (the
+    fused FFT's stage list).  PoCL keeps built binaries in ``POCL_CACHE_DIR`` across runs.
     """
     cl = _cl()
     per_ctx = _PROGRAMS.setdefault(context, {})
     real = real_dtype(dtype)
-    key = (name, real.str, tuple(defines))
+    key = (name, real.str, tuple(defines), prefix)
     if key not in per_ctx:
         options = [f"-DREAL={'double' if real == np.float64 else 'float'}"] + [f"-D{d}" for d in defines]
         if real == np.float64:
             options.append("-DUSE_FP64")
-        per_ctx[key] = cl.Program(context, kernel_source(name)).build(options=options)
+        per_ctx[key] = cl.Program(context, prefix + kernel_source(name)).build(options=options)
     return per_ctx[key]
 
 
@@ -229,17 +230,10 @@ class FusedAxisFFT:
     def _kernel(self, inverse, lmode, smode, transpose_out):
         key = (inverse, lmode, smode, transpose_out)
         if key not in self._kernels:
-            cl = _cl()
             defines = self._defines + (f"LM={lmode}", f"SM={smode}", f"TRANSPOSE_OUT={int(transpose_out)}")
-            source = f"#define STAGES(S) {self._stages}\n" + kernel_source("fft_fused.cl")
-            options = [f"-D{d}" for d in defines] + [f"-DREAL={'double' if self.real == np.float64 else 'float'}"]
-            if self.real == np.float64:
-                options.append("-DUSE_FP64")
-            per_ctx = _PROGRAMS.setdefault(self.context, {})
-            pkey = ("fft_fused.cl", self.real.str, defines, self._stages)
-            if pkey not in per_ctx:
-                per_ctx[pkey] = cl.Program(self.context, source).build(options=options)
-            self._kernels[key] = cl.Kernel(per_ctx[pkey], "fused_inv" if inverse else "fused_fwd")
+            program = get_program(self.context, "fft_fused.cl", self.real, defines,
+                                  prefix=f"#define STAGES(S) {self._stages}\n")
+            self._kernels[key] = _cl().Kernel(program, "fused_inv" if inverse else "fused_fwd")
         return self._kernels[key]
 
     def run(self, queue, src, dst, batch: int, columns: int, inverse: bool = False, *, tau=None,
