@@ -117,8 +117,10 @@ def get_kernel(context, name: str, dtype, kernel: str, defines: tuple = ()):
     return per_ctx[key]
 
 
-def _local_columns(c: int, limit: int = 64) -> Optional[int]:
-    """Largest divisor of c not above limit (work-group width along the contiguous axis)."""
+def _local_columns(c: int, limit: int = 256) -> Optional[int]:
+    """Largest divisor of c not above limit (work-group width along the contiguous axis).
+
+    256 rather than 64: on PoCL, 256x640 transforms ran 30 % faster, other sizes alike."""
     for d in range(min(c, limit), 0, -1):
         if c % d == 0:
             return d
@@ -161,7 +163,7 @@ class AxisFFT:
         ``store_filter=(buf, offset)`` and stored, or added when ``accumulate``.  Each
         combination is its own compiled kernel (``fft_r{R}_{dir}_{load}_{store}``).
         """
-        local = _local_columns(columns)
+        local = _local_columns(columns, min(256, queue.device.max_work_group_size))
         local = (local, 1, 1) if local else None
         real = self.real.type
         cur_in, targets = src, (a, b)
