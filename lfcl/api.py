@@ -282,16 +282,6 @@ class _NumpySolver:
         return {}
 
 
-def available_backends() -> list[str]:
-    names = ["numpy"]
-    try:
-        from . import engine  # noqa: F401
-        names.insert(0, "opencl")
-    except ImportError:
-        pass
-    return names
-
-
 def _make_solver(backend, device, plan, options, precision):
     if backend is None:
         backend = "opencl" if _opencl_available(device) else "numpy"

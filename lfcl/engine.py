@@ -71,7 +71,6 @@ class DeviceFilters:
         self.plane = plane
         self.plane_bytes = plane * real.itemsize
         self.thresholds_scale = spectra.thresholds_scale
-        self.shape = (h, w)
 
     def dec_k(self, k: int):
         """(buffer, element offset) of channel k's analysis filter."""
@@ -115,7 +114,6 @@ class _Workspace:
         self.beta = cl.Buffer(context, mf, max(2 * batch * real.itemsize, 16))
         self.norms = cl.Buffer(context, mf, max(2 * batch * real.itemsize, 16))
         self.row_mask = cl.Buffer(context, mf, h * real.itemsize)
-        self.bytes = 2 * spectrum + 8 * plane
 
 
 def bytes_per_epi(shape, dtype) -> int:
@@ -159,6 +157,7 @@ class _Engine:
         steps = np.diff(known)
         if known.size < 1 or (known.size > 1 and not np.all(steps == steps[0])):
             raise ValueError("known rows must be evenly spaced")
+        self.known_rows = known
         self.top = int(known[0])
         self.step = int(steps[0]) if known.size > 1 else 1
         self.known = int(known.size)
@@ -222,8 +221,7 @@ class _Engine:
             fft.forward(q, ws.x, ws.work[0], pairs, out=ws.spectrum)
             res = fft.inverse(q, ws.spectrum, ws.work[0], ws.work[1], pairs, load_filter=(self.filters.lowpass, 0))
         else:
-            known = np.arange(self.known) * self.step + self.top
-            self._upload_f0 = np.ascontiguousarray(interpolated_start(self._upload, known), dtype=self.real)
+            self._upload_f0 = np.ascontiguousarray(interpolated_start(self._upload, self.known_rows), dtype=self.real)
             cl.enqueue_copy(q, ws.work[0], self._upload_f0, is_blocking=False)
             res = ws.work[0]
         for dst in (f, f1, f2):

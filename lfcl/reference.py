@@ -16,7 +16,7 @@ is the numerical reference the OpenCL engine is tested against, so it stays plai
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Callable, Optional
 
 import numpy as np
@@ -61,9 +61,6 @@ class SolverOptions:
             return float(self.alpha)
         return 2.0 if self.method == "dore" else 1.0
 
-    def with_(self, **changes) -> "SolverOptions":
-        return replace(self, **changes)
-
 
 def threshold_levels(options: SolverOptions) -> np.ndarray:
     """The threshold level lambda of each iteration (float64)."""
@@ -83,10 +80,10 @@ def interpolated_start(g: np.ndarray, known_rows: np.ndarray) -> np.ndarray:
     (a static texture: 0.012 -> 0.009 mean error at the ends; Lytro 2067 x2: +0.6 dB).
     """
     rows = np.asarray(known_rows)
-    t = np.arange(g.shape[-2])
-    upper = np.clip(np.searchsorted(rows, t, side="right"), 1, len(rows) - 1) if len(rows) > 1 else np.zeros_like(t)
     if len(rows) == 1:
         return np.repeat(g[:, rows[:1]], g.shape[-2], axis=1)
+    t = np.arange(g.shape[-2])
+    upper = np.clip(np.searchsorted(rows, t, side="right"), 1, len(rows) - 1)
     a, b = rows[upper - 1], rows[upper]
     w = np.clip((t - a) / (b - a), 0.0, 1.0).astype(g.dtype)[None, :, None]
     return (1 - w) * g[:, a] + w * g[:, b]

@@ -77,11 +77,6 @@ class Frame:
     def channels(self) -> int:
         return self.dec.shape[0]
 
-    @property
-    def max_disparity(self) -> float:
-        """Largest disparity per dense row that the frame covers (px)."""
-        return 1.0
-
 
 def _matlab_round(x: np.ndarray) -> np.ndarray:
     """MATLAB's round: half away from zero (numpy rounds half to even)."""
