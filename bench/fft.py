@@ -3,12 +3,16 @@
 Per EPI-like size and batch: microseconds per real (H, W) transform for
 
 * lfcl OpenCL: the solver's transform (pairs of real EPIs as one planar complex transform,
-  spectrum left in the transposed layout), and the public ``lfcl.fft.rfft2`` (NumPy layout,
-  with its conversion pass);
+  spectrum left in the transposed layout), timed two ways: ``streamed``, ``--stream`` calls
+  queued before one ``finish`` (how the solver drives it: the queue never drains), and
+  ``single``, one call and ``finish`` (adds PoCL's wake-up and synchronisation latency,
+  ~0.1-2 ms per finish); and the public ``lfcl.fft.rfft2`` (NumPy layout, with its
+  conversion passes, single call);
 * numpy.fft.rfft2 (the NumPy reference's FFT), scipy.fft.rfft2 (workers = cores) and
   pyFFTW (FFTW_MEASURE, threads = cores), float32, where installed;
 
-medians of ``--repeat`` runs, and the ratios to FFTW.  Program build and first-call
+medians of ``--repeat`` runs, and the ratios to FFTW (FFTW runs in the calling thread, so
+it has no queue latency: its single and streamed times are the same).  Program build and first-call
 planning are timed separately.  Ends with one JSON line of all figures.
 
     python bench/fft.py [--sizes 256x640,512x512] [--batches 8,64] [--repeat 7]
@@ -28,15 +32,17 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def median_time(fn, repeat: int, finish=lambda: None) -> float:
+def median_time(fn, repeat: int, finish=lambda: None, calls: int = 1) -> float:
+    """Median over ``repeat`` runs of the time per call of ``calls`` calls then ``finish``."""
     fn()
     finish()
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        fn()
+        for _ in range(calls):
+            fn()
         finish()
-        times.append(time.perf_counter() - t0)
+        times.append((time.perf_counter() - t0) / calls)
     return float(np.median(times))
 
 
@@ -45,6 +51,7 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", default="256x640,512x512,96x600")
     ap.add_argument("--batches", default="8,64")
     ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--stream", type=int, default=8, help="calls queued per finish for the streamed time")
     ap.add_argument("--device")
     args = ap.parse_args(argv)
     import pyopencl.array as cla
@@ -65,7 +72,8 @@ def main(argv=None) -> int:
     except ImportError:
         pyfftw = None
     rows = []
-    header = f"{'size':>9} {'batch':>5} | {'lfcl solver':>11} {'lfcl rfft2':>10} {'numpy':>8} {'scipy':>8} {'FFTW':>8} | lfcl/FFTW"
+    header = (f"{'size':>9} {'batch':>5} | {'streamed':>8} {'single':>8} {'rfft2':>8} {'numpy':>8} {'scipy':>8} "
+              f"{'FFTW':>8} | streamed/FFTW single/FFTW")
     print(header)
     for size in args.sizes.split(","):
         h, w = (int(v) for v in size.split("x"))
@@ -81,8 +89,9 @@ def main(argv=None) -> int:
             queue.finish()
             first_call = time.perf_counter() - t0
             row = {"size": [h, w], "batch": batch, "first_call_s": round(first_call, 3)}
-            row["lfcl_solver_us"] = 1e6 / batch * median_time(
-                lambda: plan.forward(queue, xd.data, work.data, batch // 2, out=out.data), args.repeat, queue.finish)
+            forward = lambda: plan.forward(queue, xd.data, work.data, batch // 2, out=out.data)  # noqa: E731
+            row["lfcl_streamed_us"] = 1e6 / batch * median_time(forward, args.repeat, queue.finish, args.stream)
+            row["lfcl_single_us"] = 1e6 / batch * median_time(forward, args.repeat, queue.finish)
             row["lfcl_rfft2_us"] = 1e6 / batch * median_time(lambda: fft.rfft2(xd), args.repeat, queue.finish)
             row["numpy_us"] = 1e6 / batch * median_time(lambda: np.fft.rfft2(x), max(3, args.repeat // 2))
             if sfft is not None:
@@ -95,11 +104,14 @@ def main(argv=None) -> int:
                 plan_fftw = pyfftw.FFTW(a, o, axes=(1, 2), flags=("FFTW_MEASURE",), threads=threads)
                 row["fftw_plan_s"] = round(time.perf_counter() - t0, 3)
                 row["fftw_us"] = 1e6 / batch * median_time(plan_fftw, args.repeat)
-                row["ratio_lfcl_fftw"] = row["lfcl_solver_us"] / row["fftw_us"]
+                row["ratio_streamed_fftw"] = row["lfcl_streamed_us"] / row["fftw_us"]
+                row["ratio_single_fftw"] = row["lfcl_single_us"] / row["fftw_us"]
             rows.append(row)
-            print(f"{h:>4}x{w:<4} {batch:>5} | {row['lfcl_solver_us']:11.0f} {row['lfcl_rfft2_us']:10.0f} "
-                  f"{row['numpy_us']:8.0f} {row.get('scipy_us', float('nan')):8.0f} {row.get('fftw_us', float('nan')):8.0f} | "
-                  f"{row.get('ratio_lfcl_fftw', float('nan')):.2f}  (first call {row['first_call_s']} s)")
+            nan = float("nan")
+            print(f"{h:>4}x{w:<4} {batch:>5} | {row['lfcl_streamed_us']:8.0f} {row['lfcl_single_us']:8.0f} "
+                  f"{row['lfcl_rfft2_us']:8.0f} {row['numpy_us']:8.0f} {row.get('scipy_us', nan):8.0f} "
+                  f"{row.get('fftw_us', nan):8.0f} | {row.get('ratio_streamed_fftw', nan):13.2f} "
+                  f"{row.get('ratio_single_fftw', nan):11.2f}  (first call {row['first_call_s']} s)")
     print(json.dumps({"bench": "fft", "device": label, "threads": threads, "rows": rows}))
     return 0
 

@@ -109,6 +109,17 @@ __kernel void transpose(__global const real_t *restrict in, __global real_t *res
     if (c < C && r < R) out[base + (size_t)c * R + r] = tile[lx][ly];
 }
 
+/* The same without local memory, for CPUs: work-item (r, c) copies one element, so a
+ * work-group of 32 x 32 reads and writes a 32 x 32 block that stays in cache.  On PoCL this
+ * runs 1.5-3x faster than the tiled kernel (whose barrier splits it into two work-item loops). */
+__kernel void transpose_block(__global const real_t *restrict in, __global real_t *restrict out, const int R,
+                              const int C)
+{
+    const size_t base = (size_t)get_global_id(2) * (size_t)R * (size_t)C;
+    const int r = get_global_id(0), c = get_global_id(1);
+    if (r < R && c < C) out[base + (size_t)c * R + r] = in[base + (size_t)r * C + c];
+}
+
 /* Interleaved complex (batch, H, W) <-> planar (batch, 2, H, W). */
 __kernel void deinterleave(__global const real_t *restrict in, __global real_t *restrict out)
 {

@@ -294,12 +294,27 @@ def fused_plan(context, n: int, dtype) -> Optional[FusedAxisFFT]:
 TILE = 16
 
 
+BLOCK = 32
+
+
 def transpose_planes(queue, context, dtype, src, dst, planes: int, rows: int, cols: int):
-    """Real planes (planes, rows, cols) -> (planes, cols, rows)."""
-    kernel = get_kernel(context, "fft.cl", dtype, "transpose")
-    gx = -(-cols // TILE) * TILE
-    gy = -(-rows // TILE) * TILE
-    kernel(queue, (gx, gy, planes), (TILE, TILE, 1), src, dst, np.int32(rows), np.int32(cols))
+    """Real planes (planes, rows, cols) -> (planes, cols, rows).
+
+    GPUs: a local-memory tile (coalesced reads and writes); CPUs: 32 x 32 blocks of plain
+    copies (PoCL runs these 1.5-3x faster than the tile, see ``transpose_block``)."""
+    if prefers_fused(queue.device):
+        kernel = get_kernel(context, "fft.cl", dtype, "transpose")
+        gx = -(-cols // TILE) * TILE
+        gy = -(-rows // TILE) * TILE
+        kernel(queue, (gx, gy, planes), (TILE, TILE, 1), src, dst, np.int32(rows), np.int32(cols))
+        return
+    side = BLOCK
+    while side * side > queue.device.max_work_group_size:
+        side //= 2
+    kernel = get_kernel(context, "fft.cl", dtype, "transpose_block")
+    gr = -(-rows // side) * side
+    gc = -(-cols // side) * side
+    kernel(queue, (gr, gc, planes), (side, side, 1), src, dst, np.int32(rows), np.int32(cols))
 
 
 class PairFFT2D:
