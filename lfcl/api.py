@@ -18,12 +18,13 @@ from typing import Any, Optional, Sequence, Union
 import numpy as np
 
 from .epi import EPIPlan, plan_epis, sample_rows
+from .presets import DEFAULT_QUALITY, QUALITIES, preset_iterations
 from .reference import SolverOptions
 from .shearlets import frame_spectra
 
-__all__ = ["reconstruct", "reconstruct_with_info", "Reconstruction", "prepare_views", "DEFAULT_ITERATIONS"]
+__all__ = ["reconstruct", "reconstruct_with_info", "Reconstruction", "prepare_views", "METHODS"]
 
-DEFAULT_ITERATIONS = {"dore": 30, "iht": 100}
+METHODS = ("dore", "iht")
 
 DisparityArg = Union[None, float, Sequence[float]]
 
@@ -37,6 +38,7 @@ class Reconstruction:
     disparity: tuple[float, float]
     disparity_source: str
     options: SolverOptions
+    quality: Optional[str]  # the preset that set the iterations (None: given explicitly)
     precision: str
     backend: str
     device: str
@@ -61,6 +63,12 @@ def prepare_views(views: Any) -> np.ndarray:
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise ValueError(f"views contain NaN/Inf (first at view {bad[0]}, row {bad[1]}, column {bad[2]})")
     return arr
+
+
+# BT.601 full-range luma/chroma (an orthogonal-enough basis that Y carries most of the detail)
+_RGB_TO_YCC = np.array([[0.299, 0.587, 0.114], [-0.168736, -0.331264, 0.5], [0.5, -0.418688, -0.081312]],
+                       dtype=np.float32)
+_YCC_TO_RGB = np.linalg.inv(_RGB_TO_YCC.astype(np.float64)).astype(np.float32)
 
 
 def _to_float(views: np.ndarray) -> np.ndarray:
@@ -106,6 +114,7 @@ def reconstruct_with_info(
     backend: Optional[str] = None,
     device: Any = None,
     method: str = "dore",
+    quality: str = DEFAULT_QUALITY,
     iterations: Optional[int] = None,
     precision: str = "float32",
     progress: bool = False,
@@ -122,6 +131,7 @@ def reconstruct_with_info(
     rows_per_block: Optional[int] = None,
     memory_budget: float = 512e6,
     dual: str = "stabilised",
+    luma_only: bool = False,
 ) -> Reconstruction:
     """Like :func:`reconstruct` but also returns the plan, disparity, device and timing."""
     start = time.perf_counter()
@@ -131,17 +141,10 @@ def reconstruct_with_info(
     rate = int(rate)
     if precision not in ("float32", "float64"):
         raise ValueError(f"precision must be 'float32' or 'float64', got {precision!r}")
-    if method not in DEFAULT_ITERATIONS:
-        raise ValueError(f"method must be one of {sorted(DEFAULT_ITERATIONS)}, got {method!r}")
-    options = SolverOptions(
-        method=method,
-        iterations=int(iterations or DEFAULT_ITERATIONS[method]),
-        lambda_max=lambda_max,
-        lambda_min=lambda_min,
-        schedule=schedule,
-        tolerance=tolerance,
-        init=init,
-    )
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if quality not in QUALITIES:
+        raise ValueError(f"quality must be one of {', '.join(QUALITIES)}, got {quality!r}")
     drange = _parse_disparity(disparity)
     source = "given"
     if drange is None:
@@ -154,12 +157,27 @@ def reconstruct_with_info(
         n, w, rate, drange[0], drange[1], scales=scales, dense_step=dense_step, fft_size=fft_size,
         min_height=min_height, shear=shear,
     )
+    preset = None if iterations is not None else quality
+    options = SolverOptions(
+        method=method,
+        iterations=int(iterations if iterations is not None else preset_iterations(quality, method, plan.scales)),
+        lambda_max=lambda_max,
+        lambda_min=lambda_min,
+        schedule=schedule,
+        tolerance=tolerance,
+        init=init,
+    )
     solver = _make_solver(backend, device, plan, options, precision)
     if rate == 1:
         elapsed = time.perf_counter() - start
-        return Reconstruction(arr.copy(), plan, drange, source, options, precision, solver.name, solver.device_name, elapsed)
+        return Reconstruction(arr.copy(), plan, drange, source, options, preset, precision, solver.name,
+                              solver.device_name, elapsed)
 
     floats = _to_float(arr)
+    if luma_only and c != 3:
+        raise ValueError(f"luma_only needs RGB views (3 channels), got {c}")
+    if luma_only:  # solve Y only; Cb and Cr take the first estimate (interpolation along the EPI)
+        floats = floats @ _RGB_TO_YCC.T
     if dual not in ("stabilised", "authors"):
         raise ValueError(f"dual must be 'stabilised' or 'authors', got {dual!r}")
     spectra = frame_spectra(plan.scales, (plan.epi_height, plan.epi_width), dual == "stabilised")
@@ -188,6 +206,8 @@ def reconstruct_with_info(
         np.clip(result, lo, hi, out=result)
         result[:, ::rate] = rows
         result = result.reshape(y1 - y0, c, plan.output_views, w).transpose(2, 0, 3, 1)
+        if luma_only:
+            result = result @ _YCC_TO_RGB.T
         out[:, y0:y1] = _from_float(result, arr.dtype)
         out[::rate, y0:y1] = arr[:, y0:y1]  # captured views bit-exact
         bar.update(y1 - y0)
@@ -195,6 +215,15 @@ def reconstruct_with_info(
     # one block in flight: the solver (device or NumPy) works on block i in a worker thread
     # while this thread finishes block i - 1 and prepares block i + 1
     from concurrent.futures import ThreadPoolExecutor
+
+    def solve(data: np.ndarray) -> np.ndarray:
+        if not luma_only:
+            return solver.solve(data, spectra)
+        from .reference import interpolated_start
+
+        solved = interpolated_start(data, plan.known_rows)  # EPIs ordered (row, channel)
+        solved[::c] = solver.solve(np.ascontiguousarray(data[::c]), spectra)
+        return solved
 
     starts = list(range(0, h, block))
     solve_seconds = 0.0
@@ -212,19 +241,20 @@ def reconstruct_with_info(
                     solved = future.result()
                     solve_seconds += time.perf_counter() - t0
                     if job is not None:  # start the next solve before post-processing this one
-                        pending = (job, pool.submit(solver.solve, data, spectra), time.perf_counter())
+                        pending = (job, pool.submit(solve, data), time.perf_counter())
                         job = None
                     else:
                         pending = None
                     finish(py0, py1, prows, plo, phi, pspan, solved)
                 if job is not None:
-                    pending = (job, pool.submit(solver.solve, data, spectra), time.perf_counter())
+                    pending = (job, pool.submit(solve, data), time.perf_counter())
     finally:
         bar.close()
     elapsed = time.perf_counter() - start
     details = {"solve_seconds": round(solve_seconds, 3), "rows_per_block": block, "frame_channels": spectra.channels}
     details.update(solver.details())
-    return Reconstruction(out, plan, drange, source, options, precision, solver.name, solver.device_name, elapsed, details)
+    return Reconstruction(out, plan, drange, source, options, preset, precision, solver.name, solver.device_name,
+                          elapsed, details)
 
 
 def reconstruct(
@@ -235,6 +265,7 @@ def reconstruct(
     backend: Optional[str] = None,
     device: Any = None,
     method: str = "dore",
+    quality: str = DEFAULT_QUALITY,
     iterations: Optional[int] = None,
     precision: str = "float32",
     progress: bool = False,
@@ -248,15 +279,18 @@ def reconstruct(
     content moves toward smaller x as the view index grows); estimated when None.
     backend: "numpy" (reference) or "opencl" (default when an OpenCL device exists).
     device: anything :func:`lfcl.device.get_queue` accepts (name, "0:1", Device, Context,
-    CommandQueue).  method: "dore" (accelerated, 30 iterations) or "iht" (plain, 100).
+    CommandQueue).  method: "dore" (accelerated) or "iht" (plain).  quality: "fast",
+    "balanced" (default) or "best": sets the iterations from the frame's number of scales
+    (:mod:`lfcl.presets`, measured); ``iterations=`` overrides it.
     Further keyword options: lambda_max, lambda_min, schedule, tolerance, init, shear, fft_size,
     scales, dense_step, min_height, rows_per_block, memory_budget, dual ("stabilised" or the
-    authors' unmodified "authors").
+    authors' unmodified "authors"), luma_only (RGB: solve the luma channel only, chroma by
+    interpolation along the EPI: about a third of the solver time).
 
     Returns the (n - 1) * rate + 1 views in the input's dtype; captured views unchanged.
     """
     return reconstruct_with_info(
-        views, rate, disparity=disparity, backend=backend, device=device, method=method,
+        views, rate, disparity=disparity, backend=backend, device=device, method=method, quality=quality,
         iterations=iterations, precision=precision, progress=progress, **options,
     ).views
 

@@ -1,14 +1,23 @@
-"""Baselines that lfcl is compared against.
+"""Baselines that lfcl is compared against (the comparison of the ICIP 2015 paper).
 
 * ``blend``: distance-weighted linear blending of the two nearest input views (no
   geometry at all; strong when the disparity between inputs is small).
+* ``dibr``: depth-image-based rendering: each novel view is the two nearest inputs
+  forward-warped by their disparity maps (nearest pixel, z-ordered: the larger disparity,
+  the nearer surface, wins), blended by distance where both land, and the holes left by
+  disocclusion filled from the background side of the row.  With ground-truth disparity it
+  is the strongest geometric baseline; with estimated disparity it shows what depth errors
+  cost.
+
+Disparities are in px between consecutive *input* views, HCI sign: content at x in view i
+is at x - d in view i + 1.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["blend"]
+__all__ = ["blend", "dibr", "forward_warp", "fill_holes"]
 
 
 def blend(views: np.ndarray, rate: int) -> np.ndarray:
@@ -26,4 +35,104 @@ def blend(views: np.ndarray, rate: int) -> np.ndarray:
         t = r / rate
         v = (1 - t) * floats[i] + t * floats[i + 1]
         out[k] = np.rint(v) if views.dtype.kind in "ui" else v
+    return out
+
+
+def forward_warp(values: np.ndarray, disparity: np.ndarray, shift: float):
+    """Splat ``values`` (H, W[, C]) to the view ``shift`` input spacings away.
+
+    A pixel at x lands on round(x - shift * d(x)); where several land on one pixel the
+    largest disparity (the nearest surface) wins.  Returns (warped, warped disparity,
+    valid mask); pixels nothing landed on are holes (valid False).
+    """
+    h, w = disparity.shape
+    x = np.arange(w)[None, :]
+    target_x = np.rint(x - shift * disparity).astype(np.int64)
+    inside = (target_x >= 0) & (target_x < w)
+    rows = np.broadcast_to(np.arange(h)[:, None], (h, w))
+    flat_target = (rows * w + target_x)[inside]
+    flat_source = (rows * w + x)[inside]
+    d_src = disparity[inside]
+    # z-order: sort by target, then disparity; the last entry per target is the nearest
+    order = np.lexsort((d_src, flat_target))
+    flat_target, flat_source = flat_target[order], flat_source[order]
+    last = np.ones(flat_target.size, dtype=bool)
+    last[:-1] = flat_target[1:] != flat_target[:-1]
+    tgt, src = flat_target[last], flat_source[last]
+    flat_values = values.reshape(h * w, -1)
+    warped = np.zeros_like(flat_values)
+    warped[tgt] = flat_values[src]
+    warped_d = np.full(h * w, -np.inf, dtype=np.float64)
+    warped_d[tgt] = disparity.reshape(-1)[src]
+    valid = np.zeros(h * w, dtype=bool)
+    valid[tgt] = True
+    return warped.reshape(values.shape), warped_d.reshape(h, w), valid.reshape(h, w)
+
+
+def _nearest_valid(valid: np.ndarray, from_left: bool) -> np.ndarray:
+    """Per pixel, the column of the nearest valid pixel on its left (or right) in its row; -1 if none."""
+    h, w = valid.shape
+    idx = np.where(valid, np.arange(w)[None, :], -1 if from_left else w)
+    if from_left:
+        out = np.maximum.accumulate(idx, axis=1)
+    else:
+        out = np.minimum.accumulate(idx[:, ::-1], axis=1)[:, ::-1]
+        out = np.where(out == w, -1, out)
+    return out
+
+
+def fill_holes(image: np.ndarray, disparity: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Fill holes from the valid neighbour on the row whose disparity is smaller (the
+    background, which is what a disocclusion uncovers); rows with no valid pixel stay 0."""
+    h, w = valid.shape
+    left = _nearest_valid(valid, True)
+    right = _nearest_valid(valid, False)
+    rows = np.arange(h)[:, None]
+    d_left = np.where(left >= 0, disparity[rows, np.maximum(left, 0)], np.inf)
+    d_right = np.where(right >= 0, disparity[rows, np.maximum(right, 0)], np.inf)
+    pick = np.where(d_left <= d_right, left, right)
+    pick = np.where(pick < 0, np.maximum(left, right), pick)
+    out = image.copy()
+    holes = ~valid & (pick >= 0)
+    yy, xx = np.nonzero(holes)
+    out[yy, xx] = image[yy, pick[yy, xx]]
+    return out
+
+
+def dibr(views: np.ndarray, rate: int, disparities: np.ndarray) -> np.ndarray:
+    """Render the views between inputs from the two nearest inputs and their disparity maps.
+
+    views: (n, H, W[, C]); disparities: (n, H, W), px between consecutive inputs.
+    Returns ((n - 1) * rate + 1, H, W[, C]) in the dtype of ``views`` (inputs copied).
+    """
+    views = np.asarray(views)
+    disparities = np.asarray(disparities, dtype=np.float64)
+    n = views.shape[0]
+    if disparities.shape != views.shape[:3]:
+        raise ValueError(f"disparities must have shape {views.shape[:3]}, got {disparities.shape}")
+    floats = views.astype(np.float64)
+    m = (n - 1) * rate + 1
+    out = np.empty((m,) + views.shape[1:], dtype=views.dtype)
+    for k in range(m):
+        i, r = divmod(k, rate)
+        if r == 0:
+            out[k] = views[i]
+            continue
+        t = r / rate
+        a, da, va = forward_warp(floats[i], disparities[i], t)
+        b, db, vb = forward_warp(floats[i + 1], disparities[i + 1], t - 1)
+        # where both land, the nearer surface wins; equal depth (within 1 px): blend by distance
+        both = va & vb
+        near_a = both & (da > db + 1.0)
+        near_b = both & (db > da + 1.0)
+        mix = both & ~near_a & ~near_b
+        wa = np.where(va & ~vb | near_a, 1.0, np.where(mix, 1 - t, 0.0))
+        wb = np.where(vb & ~va | near_b, 1.0, np.where(mix, t, 0.0))
+        if views.ndim == 4:
+            wa, wb = wa[..., None], wb[..., None]
+        image = wa * a + wb * b
+        disp = np.where(da >= db, da, db)
+        image = fill_holes(image, disp, va | vb)
+        out[k] = np.clip(np.rint(image), np.iinfo(views.dtype).min, np.iinfo(views.dtype).max) \
+            if views.dtype.kind in "ui" else image
     return out

@@ -17,6 +17,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from . import __version__
+from .presets import DEFAULT_QUALITY, QUALITIES
 
 MANIFEST = "manifest.json"
 
@@ -53,8 +54,13 @@ def _finite_float(text: str) -> float:
 def _add_solver_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("solver")
     g.add_argument("--method", choices=["dore", "iht"], default="dore", help="DORE-accelerated (default) or plain IHT")
-    g.add_argument("--iterations", type=_positive_int, help="iterations (default 30 for dore, 100 for iht)")
+    g.add_argument("--quality", choices=list(QUALITIES), default=DEFAULT_QUALITY,
+                   help="preset: the iterations for the scene's frame, from the measured trade-off "
+                        "(fast: ~5-10x quicker, best: up to +2.5 dB at large disparity; default balanced)")
+    g.add_argument("--iterations", type=_positive_int, help="iterations (overrides --quality)")
     g.add_argument("--precision", choices=["float32", "float64"], default="float32")
+    g.add_argument("--luma-only", action="store_true",
+                   help="RGB: solve luma only, chroma by interpolation along the EPI (~3x less solver time)")
     g.add_argument("--lambda-max", type=_finite_float, default=2.0, help="first threshold level (default 2)")
     g.add_argument("--lambda-min", type=_finite_float, default=0.02, help="last threshold level (default 0.02)")
     g.add_argument("--schedule", choices=["linear", "exponential"], default="linear")
@@ -176,9 +182,9 @@ def cmd_reconstruct(args) -> int:
     progress = not args.quiet and sys.stderr.isatty()
     result = reconstruct_with_info(
         views, args.rate, disparity=disparity, backend=args.backend, device=args.device, method=args.method,
-        iterations=args.iterations, precision=args.precision, progress=progress, lambda_max=args.lambda_max,
+        quality=args.quality, iterations=args.iterations, precision=args.precision, progress=progress, lambda_max=args.lambda_max,
         lambda_min=args.lambda_min, schedule=args.schedule, tolerance=args.tolerance, init=args.init, shear=args.shear,
-        fft_size=args.fft_size, scales=args.scales,
+        fft_size=args.fft_size, scales=args.scales, luma_only=args.luma_only,
     )
     if result.disparity_source == "estimated":
         source = "estimated from the input views"
@@ -186,7 +192,9 @@ def cmd_reconstruct(args) -> int:
     print(
         f"lfcl: disparity {result.disparity[0]:+.2f} .. {result.disparity[1]:+.2f} px between input views ({source}); "
         f"frame J={plan.scales} (K={result.details.get('frame_channels', '-')}, {plan.kernel_size}x{plan.kernel_size}), "
-        f"{plan.dense_step} dense rows per gap, EPI {plan.epi_height}x{plan.epi_width}",
+        f"{plan.dense_step} dense rows per gap, EPI {plan.epi_height}x{plan.epi_width}; "
+        f"{result.options.iterations} {result.options.method.upper()} iterations"
+        f"{f' (quality {result.quality})' if result.quality else ''}",
         file=sys.stderr,
     )
     names = output_names(folder, args.rate)
@@ -216,10 +224,11 @@ def cmd_reconstruct(args) -> int:
         "frame": {"scales": plan.scales, "channels": result.details.get("frame_channels"),
                   "kernel_size": plan.kernel_size, "dense_step": plan.dense_step,
                   "epi_size": [plan.epi_height, plan.epi_width]},
-        "parameters": {"method": result.options.method, "iterations": result.options.iterations,
+        "parameters": {"quality": result.quality, "method": result.options.method,
+                       "iterations": result.options.iterations,
                        "lambda_max": result.options.lambda_max, "lambda_min": result.options.lambda_min,
                        "schedule": result.options.schedule, "tolerance": result.options.tolerance,
-                       "init": result.options.init,
+                       "init": result.options.init, "luma_only": args.luma_only,
                        "precision": result.precision, "shear": plan.shear, "fft_size": args.fft_size},
         "backend": result.backend,
         "device": result.device,

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["estimate_disparity", "match_disparity"]
+__all__ = ["estimate_disparity", "match_disparity", "disparity_maps", "propagate_disparity"]
 
 
 def _box(x: np.ndarray, radius: int) -> np.ndarray:
@@ -113,3 +113,60 @@ def estimate_disparity(
         return (-margin, margin)
     lo, hi = np.percentile(values, percentiles)
     return float(np.floor((lo - margin) * 10) / 10), float(np.ceil((hi + margin) * 10) / 10)
+
+
+def _fill_rows(d: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """Unconfident pixels take the smaller of the nearest confident values left and right on
+    their row (the background: what a disocclusion or an untextured gap usually is)."""
+    from .baselines import _nearest_valid
+
+    h, w = d.shape
+    rows = np.arange(h)[:, None]
+    left = _nearest_valid(ok, True)
+    right = _nearest_valid(ok, False)
+    dl = np.where(left >= 0, d[rows, np.maximum(left, 0)], np.inf)
+    dr = np.where(right >= 0, d[rows, np.maximum(right, 0)], np.inf)
+    fill = np.minimum(dl, dr)
+    fallback = float(np.median(d[ok])) if ok.any() else 0.0
+    fill = np.where(np.isfinite(fill), fill, fallback)
+    return np.where(ok, d, fill)
+
+
+def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radius: int = 4) -> np.ndarray:
+    """Per-view, per-pixel disparity (n, H, W) in px between consecutive views, for DIBR.
+
+    Each view is matched with its right neighbour (the last with its left one, sign
+    flipped), left-right checked; unconfident pixels are filled along the row from the
+    background side.  A block matcher: edges are fattened by about ``radius`` px.
+    """
+    gray = _gray(views)
+    n, h, w = gray.shape
+    if n < 2:
+        raise ValueError("need at least 2 views to estimate disparity")
+    search = int(max_disparity) if max_disparity else int(min(48, max(4, w // 8)))
+    maps = np.empty((n, h, w), dtype=np.float64)
+    for i in range(n):
+        j, sign = (i + 1, 1.0) if i + 1 < n else (i - 1, -1.0)
+        d, ok = match_disparity(gray[i], gray[j], search, radius)
+        d_back, _ = match_disparity(gray[j], gray[i], search, radius)
+        ok &= _consistent(d, d_back)
+        maps[i] = sign * _fill_rows(d, ok)
+    return maps
+
+
+def propagate_disparity(center: np.ndarray, center_index: int, n: int) -> np.ndarray:
+    """Disparity maps (n, H, W) of a row of views from the map of one of them (a
+    ground-truth map given for the centre view only): forward-warped, z-ordered, holes
+    filled from the background."""
+    from .baselines import fill_holes, forward_warp
+
+    center = np.asarray(center, dtype=np.float64)
+    maps = np.empty((n,) + center.shape)
+    for i in range(n):
+        shift = i - center_index
+        if shift == 0:
+            maps[i] = center
+            continue
+        warped, wd, valid = forward_warp(center, center, shift)
+        maps[i] = fill_holes(warped, wd, valid)
+    return maps

@@ -94,3 +94,24 @@ def test_blocks_of_rows_give_the_same_result_as_one_block():
     one = lfcl.reconstruct(inputs, 2, disparity=(0, 3), backend="numpy", iterations=5)
     blocks = lfcl.reconstruct(inputs, 2, disparity=(0, 3), backend="numpy", iterations=5, rows_per_block=3)
     np.testing.assert_array_equal(one, blocks)
+
+
+def test_luma_only_solves_a_third_and_stays_close():
+    from lfcl.synthetic import make_scene
+
+    scene = make_scene(height=8, width=64, disparities=(0.0, 1.5), seed=7)
+    truth = (np.clip(scene.views(np.arange(5) / 2), 0, 1) * 255).round().astype(np.uint8)
+    inputs = truth[::2]
+    full = lfcl.reconstruct(inputs, 2, disparity=(0, 3), backend="numpy", iterations=10)
+    luma = lfcl.reconstruct(inputs, 2, disparity=(0, 3), backend="numpy", iterations=10, luma_only=True)
+    assert luma.shape == full.shape and luma.dtype == np.uint8
+    np.testing.assert_array_equal(luma[::2], inputs)  # captured views exact through the colour transform
+    p_full = np.mean([psnr(full[k], truth[k]) for k in (1, 3)])
+    p_luma = np.mean([psnr(luma[k], truth[k]) for k in (1, 3)])
+    assert p_luma > p_full - 3.0  # chroma by interpolation: close, not equal
+    assert np.abs(luma.astype(int) - full.astype(int)).max() > 0  # it did take the other path
+
+
+def test_luma_only_needs_rgb():
+    with pytest.raises(ValueError, match="luma_only needs RGB"):
+        lfcl.reconstruct(np.zeros((3, 4, 16), np.float32), 2, disparity=(0, 1), backend="numpy", luma_only=True)

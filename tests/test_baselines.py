@@ -1,0 +1,69 @@
+"""Baselines: linear blending and depth-image-based rendering (DIBR)."""
+
+import numpy as np
+import pytest
+
+from lfcl.baselines import blend, dibr, fill_holes, forward_warp
+from lfcl.disparity import disparity_maps, propagate_disparity
+from lfcl.metrics import psnr
+from lfcl.synthetic import make_scene
+
+
+def test_blend_midpoint_is_the_mean():
+    views = np.stack([np.zeros((2, 3)), np.full((2, 3), 4.0)])
+    out = blend(views, 2)
+    assert out.shape == (3, 2, 3)
+    np.testing.assert_allclose(out[1], 2.0)
+
+
+def test_forward_warp_keeps_the_nearer_surface():
+    values = np.array([[10.0, 20.0, 30.0, 40.0]])
+    # pixel 1 (d = 0) stays at 1; pixel 2 (d = 1) moves to 1 and is nearer: it wins
+    disparity = np.array([[0.0, 0.0, 1.0, 0.0]])
+    warped, wd, valid = forward_warp(values, disparity, 1.0)
+    assert warped[0, 1] == 30.0 and wd[0, 1] == 1.0
+    assert not valid[0, 2]  # the hole pixel 2 left behind
+    filled = fill_holes(warped, wd, valid)
+    assert filled[0, 2] == 40.0  # from the background side (d = 0 at both, right neighbour)
+
+
+def test_fill_holes_prefers_background():
+    image = np.array([[1.0, 0.0, 9.0]])
+    disparity = np.array([[5.0, -np.inf, 0.0]])  # left is near, right is far
+    valid = np.array([[True, False, True]])
+    assert fill_holes(image, disparity, valid)[0, 1] == 9.0
+
+
+def test_dibr_with_true_disparity_reproduces_a_plane():
+    scene = make_scene(height=16, width=96, disparities=(1.5,), seed=1)
+    truth = scene.views(np.arange(5) / 2.0)  # rate 2: inputs at 0, 1, 2
+    inputs = truth[::2]
+    maps = np.full(inputs.shape[:3], 1.5)
+    out = dibr(inputs, 2, maps)
+    assert out.shape == truth.shape
+    inner = slice(4, -4)
+    # nearest-pixel splatting of a 0.75 px shift: about half a pixel of error on a smooth texture
+    assert psnr(out[1][:, inner], truth[1][:, inner], peak=1.0) > 30
+    assert psnr(out[1][:, inner], truth[1][:, inner], peak=1.0) > psnr(blend(inputs, 2)[1][:, inner],
+                                                                        truth[1][:, inner], peak=1.0)
+
+
+def test_dibr_checks_the_map_shape():
+    with pytest.raises(ValueError, match="disparities must have shape"):
+        dibr(np.zeros((2, 4, 4)), 2, np.zeros((2, 4, 5)))
+
+
+def test_estimated_maps_find_a_plane():
+    scene = make_scene(height=32, width=128, disparities=(2.0,), seed=2)
+    views = scene.views(np.arange(3))
+    maps = disparity_maps(views, max_disparity=6)
+    assert maps.shape == (3, 32, 128)
+    assert abs(np.median(maps) - 2.0) < 0.25
+    assert abs(np.median(maps[-1]) - 2.0) < 0.25  # the last view, matched leftwards
+
+
+def test_propagated_constant_map_stays_constant():
+    center = np.full((4, 20), 1.0)
+    maps = propagate_disparity(center, 1, 3)
+    assert maps.shape == (3, 4, 20)
+    np.testing.assert_allclose(maps, 1.0)

@@ -1,0 +1,67 @@
+"""Quality presets: iterations by frame size, overrides, the CLI flag and the manifest."""
+
+import json
+
+import numpy as np
+import pytest
+
+import lfcl
+from lfcl.cli import main
+from lfcl.presets import QUALITIES, preset_iterations
+from lfcl.synthetic import make_scene
+
+
+def test_presets_order_and_ratio():
+    for scales in (1, 2, 3, 4, 5, 6):
+        fast, balanced, best = (preset_iterations(q, "dore", scales) for q in ("fast", "balanced", "best"))
+        assert fast < balanced < best
+        assert best >= 5 * fast  # the issue's "fast at least 5x faster than best", in iterations
+    # more scales, more iterations (the frame's finer shears take longer to fill in)
+    assert preset_iterations("best", "dore", 4) > preset_iterations("best", "dore", 3) > preset_iterations("best", "dore", 2)
+    assert preset_iterations("balanced", "iht", 3) == 3 * preset_iterations("balanced", "dore", 3)
+
+
+def test_unknown_quality_is_named():
+    with pytest.raises(ValueError, match="quality must be one of fast, balanced, best"):
+        preset_iterations("ultra", "dore", 3)
+    views = np.zeros((3, 4, 16), dtype=np.float32)
+    with pytest.raises(ValueError, match="quality"):
+        lfcl.reconstruct(views, 2, disparity=(0, 1), quality="ultra", backend="numpy")
+
+
+@pytest.fixture(scope="module")
+def inputs():
+    scene = make_scene(height=8, width=48, disparities=(0.0, 2.0), seed=5)
+    return (np.clip(scene.views(np.arange(3)), 0, 1) * 255).round().astype(np.uint8)
+
+
+@pytest.mark.parametrize("quality", QUALITIES)
+def test_quality_sets_iterations_from_the_frame(inputs, quality):
+    info = lfcl.reconstruct_with_info(inputs, 2, disparity=(0, 6), quality=quality, backend="numpy")
+    assert info.quality == quality
+    assert info.options.iterations == preset_iterations(quality, "dore", info.plan.scales)
+
+
+def test_explicit_iterations_override_the_preset(inputs):
+    info = lfcl.reconstruct_with_info(inputs, 2, disparity=(0, 2), quality="best", iterations=2, backend="numpy")
+    assert info.options.iterations == 2 and info.quality is None
+
+
+def test_default_is_balanced(inputs):
+    info = lfcl.reconstruct_with_info(inputs, 2, disparity=(0, 2), backend="numpy")
+    assert info.quality == "balanced"
+
+
+def test_cli_quality_flag_reaches_the_manifest(tmp_path, inputs):
+    from lfcl.io import write_image
+
+    src = tmp_path / "in"
+    src.mkdir()
+    for i, v in enumerate(inputs):
+        write_image(src / f"{i:03d}.png", v)
+    out = tmp_path / "out"
+    assert main(["reconstruct", str(src), "-o", str(out), "--rate", "2", "--disparity", "0", "2", "--quality", "fast",
+                 "--backend", "numpy", "--quiet"]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["parameters"]["quality"] == "fast"
+    assert manifest["parameters"]["iterations"] == preset_iterations("fast", "dore", manifest["frame"]["scales"])
