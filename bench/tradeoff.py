@@ -1,12 +1,22 @@
-"""Speed against accuracy: sweep the knobs that cost time, on real bands and a synthetic scene.
+"""Speed against accuracy: the presets and the knobs that cost time, on real bands and a
+synthetic scene, against the baselines of the ICIP 2015 paper.
 
 Each point is one reconstruction of a band of image rows (every R-th view in, the others
 are the truth) with one knob changed from lfcl's defaults; reported: mean and min PSNR of
-the left-out views, mean SSIM, seconds, device.  Output: bench/out/tradeoff.json and .csv,
-and bench/out/tradeoff.png (PSNR against seconds per case, Pareto front marked) when
-matplotlib is installed.  Timings are side by side in one run on one device.
+the left-out views (and per view), mean SSIM, seconds, device.  Baselines in the same
+table: linear blending, and DIBR (z-ordered 3-D warping of the two nearest inputs) with
+the ground-truth disparity where the scene has it (backgammon) and with lfcl's own
+per-pixel estimate everywhere.
 
-    python bench/tradeoff.py [--cases hci_backgammon_row4:2,...] [--rows 16]
+    python bench/tradeoff.py                      # presets + baselines on every shared scene
+    python bench/tradeoff.py --sweep              # every knob, on DEFAULT_SWEEP_CASES
+    python bench/tradeoff.py --cases hci_backgammon_row4:4 --points "dore-60,best"
+
+Output (bench/out/, name from --name): NAME.json and .csv (all points), NAME.md (a table
+per case), NAME.png (PSNR against seconds per case, Pareto front marked), NAME_views.png
+(PSNR along the row of views, like the paper's Fig. 3b) and NAME_epi.png (an EPI: input
+rows, reconstruction, absolute error, like Fig. 2).  Timings are side by side in one run
+on one device.
 """
 
 from __future__ import annotations
@@ -25,52 +35,79 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 import lfcl  # noqa: E402
-from lfcl.baselines import blend  # noqa: E402
-from lfcl.disparity import estimate_disparity  # noqa: E402
-from lfcl.io import hci_disparity_range, read_folder  # noqa: E402
+from lfcl.baselines import blend, dibr  # noqa: E402
+from lfcl.disparity import disparity_maps, estimate_disparity, propagate_disparity  # noqa: E402
+from lfcl.io import hci_disparity_range, read_folder, read_image  # noqa: E402
 from lfcl.synthetic import make_scene  # noqa: E402
 from quality import score  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
-DEFAULT_CASES = "hci_backgammon_row4:2,hci_backgammon_row4:4,lytro_2067_row05:2,hci_tower_row4:2,synthetic:4"
+DEFAULT_SWEEP_CASES = "hci_backgammon_row4:2,hci_backgammon_row4:4,lytro_2067_row05:2,hci_tower_row4:2,synthetic:4"
+ALL_CASES = ("hci_backgammon_row4:2,hci_backgammon_row4:4,hci_tower_row4:2,hci_tower_row4:4,lytro_2067_row05:2,"
+             "lytro_2067_row05:4,stanford_amethyst_row00:2,stanford_amethyst_row00:4,stanford_amethyst_row00:8,"
+             "synthetic:2,synthetic:4")
+PRESET_POINTS = ["fast", "balanced", "best", "balanced luma-only", "best stop 1e-2", "best stop 3e-3"]
 
 POINTS = {
+    "fast": dict(quality="fast"),
+    "balanced": dict(quality="balanced"),
+    "best": dict(quality="best"),
+    "balanced luma-only": dict(quality="balanced", luma_only=True),
+    "best stop 1e-2": dict(quality="best", tolerance=1e-2),
+    "best stop 3e-3": dict(quality="best", tolerance=3e-3),
     "dore-5": dict(iterations=5),
     "dore-10": dict(iterations=10),
     "dore-20": dict(iterations=20),
-    "dore-30 (default)": dict(),
+    "dore-30": dict(iterations=30),
     "dore-60": dict(iterations=60),
     "dore-100": dict(iterations=100),
     "dore-200": dict(iterations=200),
     "iht-30": dict(method="iht", iterations=30),
     "iht-100": dict(method="iht", iterations=100),
-    "exponential-30": dict(schedule="exponential"),
-    "float64": dict(precision="float64"),
+    "exponential-30": dict(schedule="exponential", iterations=30),
+    "float64": dict(precision="float64", iterations=30),
     "frame J+1": "scales+1",
-    "fft pow2": dict(fft_size="pow2"),
-    "rounded shear": dict(shear="nearest"),
-    "linear shear": dict(shear="linear"),
-    "EPI height 256": dict(min_height=256),
-    "lowpass init": dict(init="lowpass"),
+    "fft pow2": dict(fft_size="pow2", iterations=30),
+    "rounded shear": dict(shear="nearest", iterations=30),
+    "linear shear": dict(shear="linear", iterations=30),
+    "EPI height 256": dict(min_height=256, iterations=30),
+    "lowpass init": dict(init="lowpass", iterations=30),
+    "lambda_max 0.5": dict(lambda_max=0.5, iterations=30),
     "lambda_min 0.002 60 it": dict(lambda_min=0.002, iterations=60),
     "lambda_min 1e-4 60 it": dict(lambda_min=1e-4, iterations=60),
+    "luma-only 30 it": dict(luma_only=True, iterations=30),
     "early stop 1e-3": dict(iterations=200, tolerance=1e-3),
 }
 
 
 def load_case(name: str, rate: int, rows: int):
+    """A band of ``rows`` image rows: truth (all views), disparity range (px between inputs),
+    and DIBR disparity maps of the inputs: {"estimated": ..., "ground truth": ...} where known."""
     if name == "synthetic":
         scene = make_scene(height=rows, width=256, disparities=(0.0, 1.0, 2.0), seed=3)
         truth = (np.clip(scene.views(np.arange(4 * rate + 1) / rate), 0, 1) * 255).round().astype(np.uint8)
-        return truth, (0.0, 2.0)
+        return truth, (0.0, 2.0), {"estimated": disparity_maps(truth[::rate], max_disparity=6)}
     folder = read_folder(DATA / name)
     full = folder.views
     n_in = (len(full) - 1) // rate + 1
     y0 = full.shape[1] // 2 - rows // 2
-    truth = full[: (n_in - 1) * rate + 1, y0 : y0 + rows]
+    used = full[: (n_in - 1) * rate + 1]
+    truth = used[:, y0 : y0 + rows]
     cfg = hci_disparity_range(DATA / name)
-    disparity = (cfg[0] * rate, cfg[1] * rate) if cfg else estimate_disparity(full[: (n_in - 1) * rate + 1 : rate])
-    return truth, disparity
+    disparity = (cfg[0] * rate, cfg[1] * rate) if cfg else estimate_disparity(used[::rate])
+    # per-pixel maps from a taller band (the matcher's windows need context), then cropped
+    pad = 24
+    a, b = max(0, y0 - pad), min(full.shape[1], y0 + rows + pad)
+    search = int(np.ceil(max(abs(disparity[0]), abs(disparity[1])))) + 2
+    maps = {"estimated": disparity_maps(used[::rate, a:b], max_disparity=search)[:, y0 - a : y0 - a + rows]}
+    gt_file = DATA / name / "gt_disp_lowres_Cam040.pfm"
+    if gt_file.exists():
+        gt = read_image(gt_file)
+        gt = gt.reshape(gt.shape[0], gt.shape[1], -1)[::-1, :, 0]  # PFM rows are stored bottom-up
+        centre = [f.name for f in folder.files].index("input_Cam040.png")
+        maps["ground truth"] = (propagate_disparity(gt, centre, len(full))[: (n_in - 1) * rate + 1 : rate]
+                                * rate)[:, y0 : y0 + rows]
+    return truth, disparity, maps
 
 
 def pareto(points):
@@ -82,75 +119,175 @@ def pareto(points):
     return keep
 
 
-def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--cases", default=DEFAULT_CASES)
-    ap.add_argument("--rows", type=int, default=16)
-    ap.add_argument("--points", help="comma-separated subset of: " + ", ".join(POINTS))
-    ap.add_argument("--backend", choices=["opencl", "numpy"])
-    args = ap.parse_args(argv)
-    names = args.points.split(",") if args.points else list(POINTS)
-    out_dir = ROOT / "bench" / "out"
-    out_dir.mkdir(parents=True, exist_ok=True)
-    rows_out = []
-    for case in args.cases.split(","):
-        scene, rate = case.split(":")
-        rate = int(rate)
-        truth, disparity = load_case(scene, rate, args.rows)
-        inputs = truth[::rate]
-        base = score(blend(inputs, rate), truth, rate)
-        rows_out.append({"case": case, "point": "linear blending", "seconds": 0.0, **base, "device": "host"})
-        print(f"{case}: disparity {disparity[0]:+.2f}..{disparity[1]:+.2f}; blend {base['psnr_mean']:.2f} dB", flush=True)
-        lfcl.reconstruct(inputs, rate, disparity=disparity, backend=args.backend, iterations=1)  # warm caches
-        for name in names:
-            opts = POINTS[name]
-            if opts == "scales+1":
-                plan = lfcl.reconstruct_with_info(inputs[:, :1], rate, disparity=disparity, iterations=1).plan
-                opts = dict(scales=min(6, plan.scales + 1))
-            t0 = time.perf_counter()
-            info = lfcl.reconstruct_with_info(inputs, rate, disparity=disparity, backend=args.backend, **opts)
-            seconds = time.perf_counter() - t0
-            s = score(info.views, truth, rate)
-            rows_out.append({"case": case, "point": name, "seconds": round(seconds, 3), **s, "device": info.device})
-            print(f"  {name:<26} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB  SSIM {s['ssim']:.4f}  {seconds:7.2f} s",
-                  flush=True)
-    (out_dir / "tradeoff.json").write_text(json.dumps(rows_out, indent=1))
-    with open(out_dir / "tradeoff.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["case", "point", "psnr_mean", "psnr_min", "ssim", "seconds", "device"])
-        for r in rows_out:
-            w.writerow([r["case"], r["point"], f"{r['psnr_mean']:.3f}", f"{r['psnr_min']:.3f}", f"{r['ssim']:.4f}",
-                        r["seconds"], r["device"]])
+def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
+    scene, rate = case.split(":")
+    rate = int(rate)
+    truth, disparity, maps = load_case(scene, rate, rows)
+    inputs = truth[::rate]
+    out = []
+    base = score(blend(inputs, rate), truth, rate)
+    out.append({"case": case, "point": "linear blending", "seconds": 0.0, **base, "device": "host"})
+    print(f"{case}: disparity {disparity[0]:+.2f}..{disparity[1]:+.2f}; blend {base['psnr_mean']:.2f} dB", flush=True)
+    for kind, m in maps.items():
+        t0 = time.perf_counter()
+        views = dibr(inputs, rate, m)
+        s = score(views, truth, rate)
+        out.append({"case": case, "point": f"DIBR ({kind} disparity)", "seconds": round(time.perf_counter() - t0, 3),
+                    **s, "device": "host"})
+        print(f"  {'DIBR (' + kind + ')':<26} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB", flush=True)
+    lfcl.reconstruct(inputs, rate, disparity=disparity, backend=backend, iterations=1)  # warm caches
+    epi = None
+    for name in names:
+        opts = POINTS[name]
+        if opts == "scales+1":
+            plan = lfcl.reconstruct_with_info(inputs[:, :1], rate, disparity=disparity, iterations=1).plan
+            opts = dict(scales=min(6, plan.scales + 1), iterations=30)
+        t0 = time.perf_counter()
+        info = lfcl.reconstruct_with_info(inputs, rate, disparity=disparity, backend=backend, **opts)
+        seconds = time.perf_counter() - t0
+        s = score(info.views, truth, rate)
+        out.append({"case": case, "point": name, "seconds": round(seconds, 3), **s, "device": info.device,
+                    "iterations": info.options.iterations, "scales": info.plan.scales})
+        print(f"  {name:<26} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB  SSIM {s['ssim']:.4f}  {seconds:7.2f} s"
+              f"  ({info.options.iterations} it, J={info.plan.scales})", flush=True)
+        if keep_epi and name == "best":
+            r = rows // 2
+            epi = {"case": case, "rate": rate, "truth": truth[:, r], "views": info.views[:, r]}
+    return out, epi
+
+
+def write_tables(rows_out: list[dict], path: Path) -> None:
+    """A markdown table per case: point, PSNR mean / min, SSIM, seconds, device."""
+    lines = []
+    for case in dict.fromkeys(r["case"] for r in rows_out):
+        pts = [r for r in rows_out if r["case"] == case]
+        lines += [f"**{case}**", "", "| point | PSNR mean | PSNR min | SSIM | seconds | device |",
+                  "|---|---:|---:|---:|---:|---|"]
+        for r in pts:
+            lines.append(f"| {r['point']} | {r['psnr_mean']:.2f} | {r['psnr_min']:.2f} | {r['ssim']:.4f} | "
+                         f"{r['seconds']:.2f} | {r['device']} |")
+        lines.append("")
+    path.write_text("\n".join(lines))
+
+
+def figures(rows_out: list[dict], epi, out_dir: Path, name: str) -> None:
     try:
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        print("matplotlib not installed: no figure", file=sys.stderr)
-        return 0
+        print("matplotlib not installed: no figures", file=sys.stderr)
+        return
     cases = list(dict.fromkeys(r["case"] for r in rows_out))
-    fig, axes = plt.subplots(1, len(cases), figsize=(4.2 * len(cases), 4), squeeze=False)
-    for ax, case in zip(axes[0], cases):
-        pts = [r for r in rows_out if r["case"] == case and r["point"] != "linear blending"]
+    cols = min(4, len(cases))
+    nrows = -(-len(cases) // cols)
+    device = next((r["device"] for r in rows_out if r["device"] != "host"), "host")
+    fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.8 * nrows), squeeze=False)
+    for ax, case in zip(axes.flat, cases):
+        pts = [r for r in rows_out if r["case"] == case and r["device"] != "host"]
         xy = [(r["seconds"], r["psnr_mean"]) for r in pts]
         front = pareto(xy)
         ax.scatter([x for x, _ in xy], [y for _, y in xy], s=14, color="0.6")
-        fx = sorted((xy[i] for i in front))
+        fx = sorted(xy[i] for i in front)
         ax.plot([x for x, _ in fx], [y for _, y in fx], "o-", color="C0", label="Pareto front")
-        for i in front:
-            ax.annotate(pts[i]["point"], xy[i], fontsize=6, xytext=(3, 3), textcoords="offset points")
-        bl = [r for r in rows_out if r["case"] == case and r["point"] == "linear blending"][0]
-        ax.axhline(bl["psnr_mean"], color="C3", ls="--", lw=1, label="linear blending")
+        for i, r in enumerate(pts):
+            if i in front or r["point"] in ("fast", "balanced", "best"):
+                ax.annotate(r["point"], xy[i], fontsize=6, xytext=(3, 3), textcoords="offset points")
+        for j, r in enumerate(r for r in rows_out if r["case"] == case and r["device"] == "host"):
+            ax.axhline(r["psnr_mean"], color=f"C{3 + j}", ls="--", lw=1, label=r["point"])
         ax.set_xscale("log")
         ax.set_title(case, fontsize=9)
         ax.set_xlabel("seconds (band of rows)")
-        ax.set_ylabel("PSNR mean of left-out views (dB)")
-        ax.legend(fontsize=7)
-    fig.suptitle(f"lfcl speed vs accuracy on {rows_out[-1]['device']}", fontsize=9)
+        ax.set_ylabel("PSNR mean, left-out views (dB)")
+        ax.legend(fontsize=6)
+    for ax in list(axes.flat)[len(cases):]:
+        ax.axis("off")
+    fig.suptitle(f"lfcl speed vs accuracy on {device}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(out_dir / "tradeoff.png", dpi=110)
-    print(f"wrote {out_dir / 'tradeoff.png'}", file=sys.stderr)
+    fig.savefig(out_dir / f"{name}.png", dpi=100)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.2 * nrows), squeeze=False)
+    for ax, case in zip(axes.flat, cases):
+        rate = int(case.split(":")[1])
+        for r in rows_out:
+            if r["case"] != case or not (r["device"] == "host" or r["point"] in ("fast", "balanced", "best")):
+                continue
+            n = len(r["psnr_views"])
+            gaps = n // (rate - 1)
+            pos = [g * rate + k for g in range(gaps) for k in range(1, rate)]
+            ax.plot(pos, r["psnr_views"], ".-", label=r["point"], lw=1)
+        ax.set_title(case, fontsize=9)
+        ax.set_xlabel("view index (inputs at multiples of the rate)")
+        ax.set_ylabel("PSNR (dB)")
+        ax.legend(fontsize=6)
+    for ax in list(axes.flat)[len(cases):]:
+        ax.axis("off")
+    fig.suptitle("PSNR of each synthesised view along the row", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out_dir / f"{name}_views.png", dpi=100)
+    plt.close(fig)
+
+    if epi is not None:
+        truth = epi["truth"].astype(np.float64)
+        rec = epi["views"].astype(np.float64)
+        sparse = np.zeros_like(truth)
+        sparse[:: epi["rate"]] = truth[:: epi["rate"]]
+        err = np.abs(rec - truth).mean(axis=-1) if truth.ndim == 3 else np.abs(rec - truth)
+        peak = 255.0 if epi["views"].dtype == np.uint8 else 1.0
+        fig, axes = plt.subplots(4, 1, figsize=(10, 6.5))
+        for ax, img, title in zip(axes, [sparse, rec, truth], ["input rows (every %d-th view)" % epi["rate"],
+                                                              "lfcl best", "ground truth"]):
+            ax.imshow(np.clip(img / peak, 0, 1), aspect="auto", interpolation="nearest")
+            ax.set_title(title, fontsize=8)
+            ax.set_yticks([])
+        im = axes[3].imshow(err / peak, aspect="auto", cmap="magma", vmin=0, vmax=0.1, interpolation="nearest")
+        axes[3].set_title("absolute error (0 .. 0.1 of full scale)", fontsize=8)
+        axes[3].set_yticks([])
+        fig.colorbar(im, ax=axes[3], orientation="horizontal", fraction=0.08, pad=0.3)
+        fig.suptitle(f"EPI of the middle row of the band, {epi['case']}", fontsize=9)
+        fig.tight_layout()
+        fig.savefig(out_dir / f"{name}_epi.png", dpi=100)
+        plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--cases", help=f"scene:rate,... (default: every shared scene: {ALL_CASES})")
+    ap.add_argument("--sweep", action="store_true", help="every knob (default cases: %s)" % DEFAULT_SWEEP_CASES)
+    ap.add_argument("--rows", type=int, default=16, help="rows in the band of each case")
+    ap.add_argument("--points", help="comma-separated subset of: " + ", ".join(POINTS))
+    ap.add_argument("--epi-case", default="hci_backgammon_row4:4", help="case whose EPI is drawn")
+    ap.add_argument("--backend", choices=["opencl", "numpy"])
+    ap.add_argument("--name", help="output name (default tradeoff, or sweep with --sweep)")
+    args = ap.parse_args(argv)
+    names = args.points.split(",") if args.points else (list(POINTS) if args.sweep else PRESET_POINTS)
+    unknown = [n for n in names if n not in POINTS]
+    if unknown:
+        ap.error(f"unknown points {unknown}; choose from {list(POINTS)}")
+    cases = args.cases or (DEFAULT_SWEEP_CASES if args.sweep else ALL_CASES)
+    name = args.name or ("sweep" if args.sweep else "tradeoff")
+    out_dir = ROOT / "bench" / "out"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows_out, epi = [], None
+    for case in cases.split(","):
+        if case.split(":")[0] != "synthetic" and not (DATA / case.split(":")[0]).is_dir():
+            print(f"{case}: {DATA / case.split(':')[0]} not found, skipped", file=sys.stderr)
+            continue
+        out, e = run_case(case, names, args.rows, args.backend, case == args.epi_case)
+        rows_out += out
+        epi = epi or e
+        (out_dir / f"{name}.json").write_text(json.dumps(rows_out, indent=1))  # partial results survive
+    with open(out_dir / f"{name}.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["case", "point", "psnr_mean", "psnr_min", "ssim", "seconds", "iterations", "device"])
+        for r in rows_out:
+            w.writerow([r["case"], r["point"], f"{r['psnr_mean']:.3f}", f"{r['psnr_min']:.3f}", f"{r['ssim']:.4f}",
+                        r["seconds"], r.get("iterations", ""), r["device"]])
+    write_tables(rows_out, out_dir / f"{name}.md")
+    figures(rows_out, epi, out_dir, name)
+    print(f"wrote {out_dir / name}.json/.csv/.md/.png", file=sys.stderr)
     return 0
 
 

@@ -2,10 +2,12 @@
 
 * ``blend``: distance-weighted linear blending of the two nearest input views (no
   geometry at all; strong when the disparity between inputs is small).
-* ``dibr``: depth-image-based rendering: each novel view is the two nearest inputs
-  forward-warped by their disparity maps (nearest pixel, z-ordered: the larger disparity,
-  the nearer surface, wins), blended by distance where both land, and the holes left by
-  disocclusion filled from the background side of the row.  With ground-truth disparity it
+* ``dibr``: depth-image-based rendering: the disparity maps of the two nearest inputs are
+  forward-warped to the novel view (nearest pixel, z-ordered: the larger disparity, the
+  nearer surface, wins), each input is then sampled through its warped map with cubic
+  interpolation (sub-pixel, so small shifts are not rounded away), the two are blended by
+  distance where both see the same surface (the nearer wins otherwise), and the holes left
+  by disocclusion are filled from the background side of the row.  With ground-truth disparity it
   is the strongest geometric baseline; with estimated disparity it shows what depth errors
   cost.
 
@@ -99,6 +101,27 @@ def fill_holes(image: np.ndarray, disparity: np.ndarray, valid: np.ndarray) -> n
     return out
 
 
+def _sample_rows(image: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """image (H, W[, C]) sampled at real column positions x (H, W): cubic (Keys, a = -0.5,
+    as lfcl's own shears; linear interpolation blurs fine texture by up to 1.5 dB), edges
+    replicated."""
+    h, w = x.shape
+    x = np.clip(x, 0, w - 1)
+    x0 = np.floor(x).astype(np.int64)
+    f = x - x0
+    rows = np.arange(h)[:, None]
+    # Keys cubic weights for taps x0 - 1 .. x0 + 2
+    weights = [((-0.5 * f + 1.0) * f - 0.5) * f,
+               (1.5 * f - 2.5) * f * f + 1.0,
+               ((-1.5 * f + 2.0) * f + 0.5) * f,
+               (0.5 * f - 0.5) * f * f]
+    out = 0.0
+    for tap, wt in zip(range(-1, 3), weights):
+        col = np.clip(x0 + tap, 0, w - 1)
+        out = out + (wt[..., None] if image.ndim == 3 else wt) * image[rows, col]
+    return out
+
+
 def dibr(views: np.ndarray, rate: int, disparities: np.ndarray) -> np.ndarray:
     """Render the views between inputs from the two nearest inputs and their disparity maps.
 
@@ -112,6 +135,8 @@ def dibr(views: np.ndarray, rate: int, disparities: np.ndarray) -> np.ndarray:
         raise ValueError(f"disparities must have shape {views.shape[:3]}, got {disparities.shape}")
     floats = views.astype(np.float64)
     m = (n - 1) * rate + 1
+    w = views.shape[2]
+    x = np.arange(w)[None, :].astype(np.float64)
     out = np.empty((m,) + views.shape[1:], dtype=views.dtype)
     for k in range(m):
         i, r = divmod(k, rate)
@@ -119,9 +144,13 @@ def dibr(views: np.ndarray, rate: int, disparities: np.ndarray) -> np.ndarray:
             out[k] = views[i]
             continue
         t = r / rate
-        a, da, va = forward_warp(floats[i], disparities[i], t)
-        b, db, vb = forward_warp(floats[i + 1], disparities[i + 1], t - 1)
-        # where both land, the nearer surface wins; equal depth (within 1 px): blend by distance
+        # the novel view's disparity as seen from each input (forward-warped, z-ordered) ...
+        _, da, va = forward_warp(disparities[i], disparities[i], t)
+        _, db, vb = forward_warp(disparities[i + 1], disparities[i + 1], t - 1)
+        # ... through which each input is sampled: novel x is at x + t d in view i and at
+        # x - (1 - t) d in view i + 1
+        a = _sample_rows(floats[i], x + t * np.where(va, da, 0.0))
+        b = _sample_rows(floats[i + 1], x - (1 - t) * np.where(vb, db, 0.0))
         both = va & vb
         near_a = both & (da > db + 1.0)
         near_b = both & (db > da + 1.0)
@@ -131,7 +160,7 @@ def dibr(views: np.ndarray, rate: int, disparities: np.ndarray) -> np.ndarray:
         if views.ndim == 4:
             wa, wb = wa[..., None], wb[..., None]
         image = wa * a + wb * b
-        disp = np.where(da >= db, da, db)
+        disp = np.where(va & (~vb | (da >= db)), da, db)
         image = fill_holes(image, disp, va | vb)
         out[k] = np.clip(np.rint(image), np.iinfo(views.dtype).min, np.iinfo(views.dtype).max) \
             if views.dtype.kind in "ui" else image
