@@ -43,10 +43,10 @@ from quality import score  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 DEFAULT_SWEEP_CASES = "hci_backgammon_row4:2,hci_backgammon_row4:4,lytro_2067_row05:2,hci_tower_row4:2,synthetic:4"
-ALL_CASES = ("hci_backgammon_row4:2,hci_backgammon_row4:4,hci_tower_row4:2,hci_tower_row4:4,lytro_2067_row05:2,"
-             "lytro_2067_row05:4,stanford_amethyst_row00:2,stanford_amethyst_row00:4,stanford_amethyst_row00:8,"
-             "synthetic:2,synthetic:4")
-PRESET_POINTS = ["fast", "balanced", "best", "balanced luma-only", "best stop 1e-2", "best stop 3e-3"]
+ALL_CASES = ("synthetic:2,synthetic:4,lytro_2067_row05:2,lytro_2067_row05:4,hci_backgammon_row4:2,"
+             "stanford_amethyst_row00:2,hci_backgammon_row4:4,hci_tower_row4:2,stanford_amethyst_row00:4,"
+             "hci_tower_row4:4,stanford_amethyst_row00:8")  # cheapest first: partial runs still cover many
+PRESET_POINTS = ["fast", "balanced", "best", "balanced luma-only", "best stop 1e-2"]
 
 POINTS = {
     "fast": dict(quality="fast"),
@@ -156,9 +156,30 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
     return out, epi
 
 
+def summary_table(rows_out: list[dict]) -> list[str]:
+    """One line per case: baselines (PSNR mean / min) and presets (PSNR mean / min, seconds)."""
+    base_cols = ["linear blending", "DIBR (estimated disparity)", "DIBR (ground truth disparity)"]
+    preset_cols = [p for p in ("fast", "balanced", "best") if any(r["point"] == p for r in rows_out)]
+    head = ["case", "blend", "DIBR est.", "DIBR GT"] + [f"{p} (dB, s)" for p in preset_cols] + ["best/fast time"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for case in dict.fromkeys(r["case"] for r in rows_out):
+        pts = {r["point"]: r for r in rows_out if r["case"] == case}
+        cells = [case]
+        for c in base_cols:
+            cells.append(f"{pts[c]['psnr_mean']:.2f} / {pts[c]['psnr_min']:.2f}" if c in pts else "-")
+        for p in preset_cols:
+            r = pts.get(p)
+            cells.append(f"{r['psnr_mean']:.2f} / {r['psnr_min']:.2f}, {r['seconds']:.1f}" if r else "-")
+        ratio = (pts["best"]["seconds"] / pts["fast"]["seconds"]) if "best" in pts and "fast" in pts else None
+        cells.append(f"{ratio:.1f}x" if ratio else "-")
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
 def write_tables(rows_out: list[dict], path: Path) -> None:
-    """A markdown table per case: point, PSNR mean / min, SSIM, seconds, device."""
-    lines = []
+    """The summary table, then a markdown table per case: point, PSNR mean / min, SSIM, seconds, device."""
+    device = next((r["device"] for r in rows_out if r["device"] != "host"), "host")
+    lines = [f"PSNR mean / min of the left-out views (dB), seconds on {device}:", ""] + summary_table(rows_out) + [""]
     for case in dict.fromkeys(r["case"] for r in rows_out):
         pts = [r for r in rows_out if r["case"] == case]
         lines += [f"**{case}**", "", "| point | PSNR mean | PSNR min | SSIM | seconds | device |",
@@ -261,6 +282,7 @@ def main(argv=None) -> int:
     ap.add_argument("--epi-case", default="hci_backgammon_row4:4", help="case whose EPI is drawn")
     ap.add_argument("--backend", choices=["opencl", "numpy"])
     ap.add_argument("--name", help="output name (default tradeoff, or sweep with --sweep)")
+    ap.add_argument("--replot", action="store_true", help="only redo tables and figures from NAME.json (and NAME_epi.npz)")
     args = ap.parse_args(argv)
     names = args.points.split(",") if args.points else (list(POINTS) if args.sweep else PRESET_POINTS)
     unknown = [n for n in names if n not in POINTS]
@@ -271,13 +293,22 @@ def main(argv=None) -> int:
     out_dir = ROOT / "bench" / "out"
     out_dir.mkdir(parents=True, exist_ok=True)
     rows_out, epi = [], None
-    for case in cases.split(","):
+    if args.replot:
+        rows_out = json.loads((out_dir / f"{name}.json").read_text())
+        npz = out_dir / f"{name}_epi.npz"
+        if npz.exists():
+            with np.load(npz) as z:
+                epi = {"case": str(z["case"]), "rate": int(z["rate"]), "truth": z["truth"], "views": z["views"]}
+        cases = ""
+    for case in filter(None, cases.split(",")):
         if case.split(":")[0] != "synthetic" and not (DATA / case.split(":")[0]).is_dir():
             print(f"{case}: {DATA / case.split(':')[0]} not found, skipped", file=sys.stderr)
             continue
         out, e = run_case(case, names, args.rows, args.backend, case == args.epi_case)
         rows_out += out
-        epi = epi or e
+        if e is not None:
+            epi = e
+            np.savez(out_dir / f"{name}_epi.npz", **e)
         (out_dir / f"{name}.json").write_text(json.dumps(rows_out, indent=1))  # partial results survive
     with open(out_dir / f"{name}.csv", "w", newline="") as fh:
         w = csv.writer(fh)

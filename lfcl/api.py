@@ -9,6 +9,7 @@ engine) does the sparse inpainting of each block.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import sys
 import time
@@ -176,7 +177,7 @@ def reconstruct_with_info(
     floats = _to_float(arr)
     if luma_only and c != 3:
         raise ValueError(f"luma_only needs RGB views (3 channels), got {c}")
-    if luma_only:  # solve Y only; Cb and Cr take the first estimate (interpolation along the EPI)
+    if luma_only:  # solve in Y Cb Cr: Y with the full iterations, Cb and Cr with a fifth
         floats = floats @ _RGB_TO_YCC.T
     if dual not in ("stabilised", "authors"):
         raise ValueError(f"dual must be 'stabilised' or 'authors', got {dual!r}")
@@ -216,13 +217,19 @@ def reconstruct_with_info(
     # while this thread finishes block i - 1 and prepares block i + 1
     from concurrent.futures import ThreadPoolExecutor
 
-    def solve(data: np.ndarray) -> np.ndarray:
-        if not luma_only:
-            return solver.solve(data, spectra)
-        from .reference import interpolated_start
+    chroma_solver = None
+    if luma_only:  # chroma: a fifth of the iterations (interpolation alone lost 7 dB on Backgammon x2)
+        chroma_options = dataclasses.replace(options, iterations=max(3, options.iterations // 5))
+        chroma_solver = _make_solver(backend, device, plan, chroma_options, precision)
 
-        solved = interpolated_start(data, plan.known_rows)  # EPIs ordered (row, channel)
-        solved[::c] = solver.solve(np.ascontiguousarray(data[::c]), spectra)
+    def solve(data: np.ndarray) -> np.ndarray:
+        if chroma_solver is None:
+            return solver.solve(data, spectra)
+        solved = np.empty_like(data)  # EPIs ordered (row, channel): Y, Cb, Cr, Y, ...
+        luma = np.zeros(len(data), dtype=bool)
+        luma[::c] = True
+        solved[luma] = solver.solve(np.ascontiguousarray(data[luma]), spectra)
+        solved[~luma] = chroma_solver.solve(np.ascontiguousarray(data[~luma]), spectra)
         return solved
 
     starts = list(range(0, h, block))
@@ -284,8 +291,8 @@ def reconstruct(
     (:mod:`lfcl.presets`, measured); ``iterations=`` overrides it.
     Further keyword options: lambda_max, lambda_min, schedule, tolerance, init, shear, fft_size,
     scales, dense_step, min_height, rows_per_block, memory_budget, dual ("stabilised" or the
-    authors' unmodified "authors"), luma_only (RGB: solve the luma channel only, chroma by
-    interpolation along the EPI: about a third of the solver time).
+    authors' unmodified "authors"), luma_only (RGB: solve luma with the full iterations and
+    chroma with a fifth of them: about half the solver time).
 
     Returns the (n - 1) * rate + 1 views in the input's dtype; captured views unchanged.
     """

@@ -60,7 +60,7 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--iterations", type=_positive_int, help="iterations (overrides --quality)")
     g.add_argument("--precision", choices=["float32", "float64"], default="float32")
     g.add_argument("--luma-only", action="store_true",
-                   help="RGB: solve luma only, chroma by interpolation along the EPI (~3x less solver time)")
+                   help="RGB: full iterations on luma only, a fifth on chroma (about half the solver time)")
     g.add_argument("--lambda-max", type=_finite_float, default=2.0, help="first threshold level (default 2)")
     g.add_argument("--lambda-min", type=_finite_float, default=0.02, help="last threshold level (default 0.02)")
     g.add_argument("--schedule", choices=["linear", "exponential"], default="linear")

@@ -26,7 +26,7 @@ import numpy as np
 from .device import device_label, get_queue, has_fp64
 from .epi import EPIPlan
 from .fft import PairFFT2D, get_kernel, pair_plan
-from .reference import DORE_EPS, SolverOptions, interpolated_start, threshold_levels
+from .reference import DORE_EPS, SolverOptions, StopRule, interpolated_start, threshold_levels
 from .shearlets import FrameSpectra
 
 __all__ = ["OpenCLSolver", "DeviceFilters", "device_filters", "solve_on_device"]
@@ -231,7 +231,7 @@ class _Engine:
         if not dore:
             cl.enqueue_fill_buffer(q, ws.beta, np.zeros(1, self.real), 0, 2 * b * self.real.itemsize)
         scale = self.filters.thresholds_scale
-        tolerance = self.options.tolerance
+        stop = StopRule(self.options.tolerance, len(self.levels))
         for i, level in enumerate(self.levels):
             fft.forward(q, ws.x, ws.work[0], pairs, out=ws.spectrum)
             for k in range(self.filters.channels):
@@ -247,12 +247,12 @@ class _Engine:
                                 np.int32(self.known), np.int32(stage), real(DORE_EPS))
             self.k_update(q, gsize, None, f_hat, f1, f2, ws.beta, ws.g, ws.row_mask, f_new, ws.x, self.alpha)
             converged = False
-            if tolerance > 0:
+            if stop.wants_change(i):
                 self.k_norms(q, (b * REDUCTION_WG,), (REDUCTION_WG,), f_new, f, ws.norms, np.int32(h * w))
                 norms = np.empty(2 * b, self.real)
                 cl.enqueue_copy(q, norms, ws.norms)
                 change = np.sqrt(norms[0::2] / np.maximum(norms[1::2], 1e-30))
-                converged = bool(np.all(change < tolerance))
+                converged = stop.update(i, change)
             # history: f2 <- f1, f1 <- f, f <- f_new (the old f2 becomes the next target)
             f, f1, f2, f_new = f_new, f, f1, f2
             if callback is not None:

@@ -40,7 +40,7 @@ class SolverOptions:
     lambda_min: float = 0.02
     schedule: str = "linear"
     alpha: Optional[float] = None  # relaxation of the data step; None: 2 (DORE) or 1 (IHT)
-    tolerance: float = 0.0  # stop when the relative change of f falls below this (0: never)
+    tolerance: float = 0.0  # stop early when the relative change of f stays below this (0: never), see StopRule
     init: str = "interp"  # first estimate: "interp" (along t) or "lowpass" (Gao's)
 
     def __post_init__(self):
@@ -87,6 +87,39 @@ def interpolated_start(g: np.ndarray, known_rows: np.ndarray) -> np.ndarray:
     a, b = rows[upper - 1], rows[upper]
     w = np.clip((t - a) / (b - a), 0.0, 1.0).astype(g.dtype)[None, :, None]
     return (1 - w) * g[:, a] + w * g[:, b]
+
+
+class StopRule:
+    """The optional early stop: the relative change ||f_new - f|| / ||f_new|| of every EPI
+    below ``tolerance`` for ``patience`` consecutive iterations, checked only in the second
+    half of the threshold schedule.
+
+    Why not from the start: while the threshold is still high the estimate hardly moves
+    (nearly every coefficient is cut), so a plain "change below tolerance" rule stopped
+    Backgammon x4 after a few iterations at 28 dB instead of 37.9 (bench/tradeoff.py).
+    """
+
+    patience = 3
+
+    def __init__(self, tolerance: float, iterations: int):
+        self.tolerance = float(tolerance)
+        self.first = int(iterations) // 2
+        self.below = 0
+
+    @property
+    def active(self) -> bool:
+        return self.tolerance > 0
+
+    def wants_change(self, i: int) -> bool:
+        """Whether iteration i's change needs computing (saves a reduction otherwise)."""
+        return self.active and i >= self.first
+
+    def update(self, i: int, change: np.ndarray) -> bool:
+        """Record iteration i's per-EPI change; True when the solve should stop."""
+        if not self.wants_change(i):
+            return False
+        self.below = self.below + 1 if bool(np.all(change < self.tolerance)) else 0
+        return self.below >= self.patience
 
 
 def _dtypes(precision: str):
@@ -175,6 +208,7 @@ def solve(
         f = interpolated_start(g, known)
     f_prev1 = f.copy()
     f_prev2 = f.copy()
+    stop = StopRule(options.tolerance, len(levels))
     for i, level in enumerate(levels):
         x = f + alpha * m * (g - f)
         f_hat = transform.threshold_step(x, level)
@@ -184,9 +218,9 @@ def solve(
         else:
             f_new = f_hat
         converged = False
-        if options.tolerance > 0:
+        if stop.wants_change(i):
             change = np.sqrt(_batch_dot(f_new - f, f_new - f) / np.maximum(_batch_dot(f_new, f_new), 1e-30))
-            converged = bool(np.all(change < options.tolerance))
+            converged = stop.update(i, change)
         f = f_new
         if callback is not None:
             callback(i, f)

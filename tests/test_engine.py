@@ -128,3 +128,23 @@ def test_no_opencl_platform_gives_install_advice(monkeypatch, capsys):
     inputs, _ = _scene()
     info = lfcl.reconstruct_with_info(inputs, 4, disparity=(0, 3), iterations=2)
     assert info.backend == "numpy"
+
+
+def test_engine_stop_rule_matches_the_reference(cl_queue, epi_problem):  # noqa: F811
+    from lfcl.device import has_fp64
+    from lfcl.reference import StopRule
+
+    if not has_fp64(cl_queue.device):
+        pytest.skip("the iteration counts are compared in float64")
+    data, mask, spectra, truth, plan, sl = epi_problem
+    options = SolverOptions(iterations=10, tolerance=0.5)
+    zero = np.zeros_like(data[:2])
+    count = []
+    solve_on_device(cl_queue, zero, mask[:, 0], plan.known_rows, spectra, options, callback=lambda i, f: count.append(i))
+    assert len(count) == 5 + StopRule.patience  # not at once (a zero EPI never changes), not before half
+    ref, dev = [], []
+    opts = SolverOptions(iterations=200, tolerance=0.05)
+    solve(data[:2], mask, spectra, opts, precision="float64", callback=lambda i, f: ref.append(i))
+    solve_on_device(cl_queue, data[:2], mask[:, 0], plan.known_rows, spectra, opts, precision="float64",
+                    callback=lambda i, f: dev.append(i))
+    assert len(dev) == len(ref) < 200

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from lfcl.epi import plan_epis, sample_rows
-from lfcl.reference import SolverOptions, solve, threshold_levels
+from lfcl.reference import SolverOptions, StopRule, solve, threshold_levels
 from lfcl.shearlets import frame_spectra
 from lfcl.synthetic import make_scene
 
@@ -73,7 +73,7 @@ def test_known_rows_are_honoured_and_tolerance_stops_early(epi_problem):
     data, mask, spectra, truth, plan, sl = epi_problem
     count = []
     solve(data, mask, spectra, SolverOptions(iterations=200, tolerance=0.05), callback=lambda i, f: count.append(i))
-    assert len(count) < 100
+    assert 100 + StopRule.patience <= len(count) < 200  # checked from the schedule's second half only
     f = solve(data, mask, spectra, SolverOptions(iterations=30))
     known = plan.known_rows
     assert np.abs(f[:, known] - data[:, known])[sl[0], :, sl[2]].max() < 0.05
@@ -84,3 +84,23 @@ def test_bad_options_are_refused():
         SolverOptions(method="fista")
     with pytest.raises(ValueError, match="iterations"):
         SolverOptions(iterations=0)
+
+
+def test_stop_rule_waits_for_the_second_half_and_for_patience():
+    rule = StopRule(1e-3, 20)
+    tiny = np.zeros(2)
+    assert not any(rule.update(i, tiny) for i in range(10))  # first half: never
+    assert not rule.update(10, tiny) and not rule.update(11, tiny)
+    assert rule.update(12, tiny)  # third consecutive
+    rule = StopRule(1e-3, 20)
+    assert not rule.update(10, tiny) and not rule.update(11, np.array([0.0, 1.0])) and not rule.update(12, tiny)
+    assert not StopRule(0.0, 20).wants_change(15)
+
+
+def test_zero_epis_do_not_stop_at_once(epi_problem):
+    """A zero EPI never changes: the old rule stopped it after one iteration."""
+    data, mask, spectra, *_ = epi_problem
+    count = []
+    solve(np.zeros_like(data), mask, spectra, SolverOptions(iterations=10, tolerance=0.5),
+          callback=lambda i, f: count.append(i))
+    assert len(count) == 5 + StopRule.patience  # iterations 5, 6, 7 are the three below tolerance
