@@ -11,7 +11,8 @@ Per EPI-like size and batch: microseconds per real (H, W) transform for
 * numpy.fft.rfft2 (the NumPy reference's FFT), scipy.fft.rfft2 (workers = cores) and
   pyFFTW (FFTW_MEASURE, threads = cores), float32, where installed;
 
-medians of ``--repeat`` runs, and the ratios to FFTW (FFTW runs in the calling thread, so
+medians of ``--repeat`` rounds (each round times every candidate in turn, so noise from
+the shared machine hits them alike), and the ratios to FFTW (FFTW runs in the calling thread, so
 it has no queue latency: its single and streamed times are the same).  Program build and first-call
 planning are timed separately.  Ends with one JSON line of all figures.
 
@@ -32,18 +33,25 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
-def median_time(fn, repeat: int, finish=lambda: None, calls: int = 1) -> float:
-    """Median over ``repeat`` runs of the time per call of ``calls`` calls then ``finish``."""
-    fn()
-    finish()
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(calls):
-            fn()
+def median_times(fns: dict, repeat: int) -> dict:
+    """Median seconds per call of each ``name: (fn, finish, calls)``, the candidates timed
+    in turn within every repeat, so that the machine's noise hits them alike (the ratios
+    are what this bench reports); each timing follows an untimed call of the same
+    candidate, so none pays for the others having evicted its data from the caches."""
+    times = {name: [] for name in fns}
+    for fn, finish, calls in fns.values():  # warm-up
+        fn()
         finish()
-        times.append((time.perf_counter() - t0) / calls)
-    return float(np.median(times))
+    for _ in range(repeat):
+        for name, (fn, finish, calls) in fns.items():
+            fn()  # untimed: each candidate starts with its own data in cache, as in a loop of its own
+            finish()
+            t0 = time.perf_counter()
+            for _ in range(calls):
+                fn()
+            finish()
+            times[name].append((time.perf_counter() - t0) / calls)
+    return {name: float(np.median(t)) for name, t in times.items()}
 
 
 def main(argv=None) -> int:
@@ -90,12 +98,15 @@ def main(argv=None) -> int:
             first_call = time.perf_counter() - t0
             row = {"size": [h, w], "batch": batch, "first_call_s": round(first_call, 3)}
             forward = lambda: plan.forward(queue, xd.data, work.data, batch // 2, out=out.data)  # noqa: E731
-            row["lfcl_streamed_us"] = 1e6 / batch * median_time(forward, args.repeat, queue.finish, args.stream)
-            row["lfcl_single_us"] = 1e6 / batch * median_time(forward, args.repeat, queue.finish)
-            row["lfcl_rfft2_us"] = 1e6 / batch * median_time(lambda: fft.rfft2(xd), args.repeat, queue.finish)
-            row["numpy_us"] = 1e6 / batch * median_time(lambda: np.fft.rfft2(x), max(3, args.repeat // 2))
+            nothing = lambda: None  # noqa: E731
+            fns = {
+                "lfcl_streamed": (forward, queue.finish, args.stream),
+                "lfcl_single": (forward, queue.finish, 1),
+                "lfcl_rfft2": (lambda: fft.rfft2(xd), queue.finish, 1),
+                "numpy": (lambda: np.fft.rfft2(x), nothing, 1),
+            }
             if sfft is not None:
-                row["scipy_us"] = 1e6 / batch * median_time(lambda: sfft.rfft2(x, workers=threads), args.repeat)
+                fns["scipy"] = (lambda: sfft.rfft2(x, workers=threads), nothing, 1)
             if pyfftw is not None:
                 a = pyfftw.empty_aligned((batch, h, w), "float32")
                 a[:] = x
@@ -103,7 +114,10 @@ def main(argv=None) -> int:
                 t0 = time.perf_counter()
                 plan_fftw = pyfftw.FFTW(a, o, axes=(1, 2), flags=("FFTW_MEASURE",), threads=threads)
                 row["fftw_plan_s"] = round(time.perf_counter() - t0, 3)
-                row["fftw_us"] = 1e6 / batch * median_time(plan_fftw, args.repeat)
+                fns["fftw"] = (plan_fftw, nothing, 1)
+            for name, seconds in median_times(fns, args.repeat).items():
+                row[f"{name}_us"] = 1e6 / batch * seconds
+            if "fftw_us" in row:
                 row["ratio_streamed_fftw"] = row["lfcl_streamed_us"] / row["fftw_us"]
                 row["ratio_single_fftw"] = row["lfcl_single_us"] / row["fftw_us"]
             rows.append(row)

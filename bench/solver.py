@@ -1,7 +1,8 @@
 """One solver iteration per EPI: the lfcl OpenCL engine against NumPy solvers, in one run.
 
 Per EPI size, frame (K channels) and batch: milliseconds per EPI-iteration (median over
-the iterations of a timed solve, build and first call excluded and reported apart) for
+``--repeat`` rounds, each timing every solver in turn so the shared machine's noise hits
+them alike; build and first call excluded and reported apart) for
 
 * lfcl OpenCL (device-resident DORE, fused kernels) on the chosen device;
 * the lfcl NumPy reference (numpy.fft);
@@ -34,6 +35,7 @@ def main(argv=None) -> int:
     ap.add_argument("--batch", type=int, default=16)
     ap.add_argument("--iterations", type=int, default=4)
     ap.add_argument("--numpy-batch", type=int, default=4, help="EPIs for the (slower) NumPy solvers")
+    ap.add_argument("--repeat", type=int, default=3, help="rounds; each times every solver in turn (medians)")
     ap.add_argument("--device")
     args = ap.parse_args(argv)
     from lfcl.device import device_label, get_queue
@@ -89,15 +91,21 @@ def main(argv=None) -> int:
             row["opencl_setup_s"] = round(time.perf_counter() - t0, 3)
             engine = _Engine(queue, spectra, opts, "float32", mask[:, 0], known)
             engine.solve(data[:2], batch=2)
-            t0 = time.perf_counter()
-            engine.solve(data, batch=args.batch)
-            row["opencl_ms"] = 1e3 * (time.perf_counter() - t0) / (args.batch * args.iterations)
             nb = args.numpy_batch
-            for name, peer in peers.items():
+            for peer in peers.values():
                 solve(data[:nb], mask, spectra, SolverOptions(iterations=1), fft=peer)  # plans (same shapes), caches
+            # every round times each solver in turn, so the shared machine's noise hits them alike
+            times = {name: [] for name in ["opencl", *peers]}
+            for _ in range(args.repeat):
                 t0 = time.perf_counter()
-                solve(data[:nb], mask, spectra, opts, fft=peer)
-                row[f"{name}_ms"] = 1e3 * (time.perf_counter() - t0) / (nb * args.iterations)
+                engine.solve(data, batch=args.batch)
+                times["opencl"].append((time.perf_counter() - t0) / (args.batch * args.iterations))
+                for name, peer in peers.items():
+                    t0 = time.perf_counter()
+                    solve(data[:nb], mask, spectra, opts, fft=peer)
+                    times[name].append((time.perf_counter() - t0) / (nb * args.iterations))
+            for name, t in times.items():
+                row[f"{name}_ms"] = 1e3 * float(np.median(t))
             if "pyfftw_ms" in row:
                 row["ratio_opencl_pyfftw"] = row["opencl_ms"] / row["pyfftw_ms"]
             rows.append(row)

@@ -156,6 +156,10 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
     return out, epi
 
 
+COLOURS = {"linear blending": "C3", "DIBR (estimated disparity)": "C1", "DIBR (ground truth disparity)": "C2",
+           "fast": "C9", "balanced": "C0", "best": "C4"}
+
+
 def summary_table(rows_out: list[dict]) -> list[str]:
     """One line per case: baselines (PSNR mean / min) and presets (PSNR mean / min, seconds)."""
     base_cols = ["linear blending", "DIBR (estimated disparity)", "DIBR (ground truth disparity)"]
@@ -238,7 +242,7 @@ def figures(rows_out: list[dict], epi, out_dir: Path, name: str) -> None:
             n = len(r["psnr_views"])
             gaps = n // (rate - 1)
             pos = [g * rate + k for g in range(gaps) for k in range(1, rate)]
-            ax.plot(pos, r["psnr_views"], ".-", label=r["point"], lw=1)
+            ax.plot(pos, r["psnr_views"], ".-", label=r["point"], lw=1, color=COLOURS.get(r["point"]))
         ax.set_title(case, fontsize=9)
         ax.set_xlabel("view index (inputs at multiples of the rate)")
         ax.set_ylabel("PSNR (dB)")
