@@ -3,8 +3,9 @@
 Sizes 2^a 3^b 5^c along each axis, float32 everywhere and float64 where the device has it.
 A transform along the row axis of a (batch, N, C) array is a sequence of radix-8/4/2/5/3
 Stockham passes in which neighbouring work-items handle neighbouring (contiguous) columns;
-the axis that is contiguous in memory goes through a tiled transpose first, and spectra
-stay in that transposed (W, H) layout inside the solver.
+the axis that is contiguous in memory goes through a transpose first (32 x 32 blocks of
+plain copies on CPUs, a local-memory tile on GPUs), and spectra stay in that transposed
+(W, H) layout inside the solver.
 
 Complex data are planar (real plane, then imaginary plane, per batch element), so a batch
 of 2P real EPIs *is* P complex arrays: one complex transform does two real ones, with no
