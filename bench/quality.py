@@ -135,8 +135,8 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(rows, indent=1))
-    print(f"| scene | rate | disparity between inputs (px) | lfcl PSNR mean / min | lfcl SSIM | lfcl s | "
-          f"published PSNR mean | blend PSNR mean / min | blend SSIM | lfcl - blend |")
+    print("| scene | rate | disparity between inputs (px) | lfcl PSNR mean / min | lfcl SSIM | lfcl s | "
+          "published PSNR mean | blend PSNR mean / min | blend SSIM | lfcl - blend |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         lf, pb, bl = r["lfcl"], r.get("published", {"psnr_mean": float("nan")}), r["blend"]

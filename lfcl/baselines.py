@@ -22,22 +22,29 @@ import numpy as np
 __all__ = ["blend", "dibr", "forward_warp", "fill_holes"]
 
 
-def blend(views: np.ndarray, rate: int) -> np.ndarray:
-    """Linear blending of the two nearest inputs: (n, ...) -> ((n - 1) * rate + 1, ...)."""
-    views = np.asarray(views)
+def _dense_row(views: np.ndarray, rate: int, between) -> np.ndarray:
+    """((n - 1) * rate + 1, ...) views in the dtype of ``views``: the inputs copied, the view
+    at fraction t between inputs i and i + 1 from ``between(i, t)`` (float64)."""
     n = views.shape[0]
-    m = (n - 1) * rate + 1
-    out = np.empty((m,) + views.shape[1:], dtype=views.dtype)
-    floats = views.astype(np.float64)
-    for k in range(m):
+    out = np.empty(((n - 1) * rate + 1,) + views.shape[1:], dtype=views.dtype)
+    for k in range(len(out)):
         i, r = divmod(k, rate)
         if r == 0:
             out[k] = views[i]
             continue
-        t = r / rate
-        v = (1 - t) * floats[i] + t * floats[i + 1]
-        out[k] = np.rint(v) if views.dtype.kind in "ui" else v
+        v = between(i, r / rate)
+        if views.dtype.kind in "ui":
+            info = np.iinfo(views.dtype)
+            v = np.clip(np.rint(v), info.min, info.max)
+        out[k] = v
     return out
+
+
+def blend(views: np.ndarray, rate: int) -> np.ndarray:
+    """Linear blending of the two nearest inputs: (n, ...) -> ((n - 1) * rate + 1, ...)."""
+    views = np.asarray(views)
+    floats = views.astype(np.float64)
+    return _dense_row(views, rate, lambda i, t: (1 - t) * floats[i] + t * floats[i + 1])
 
 
 def forward_warp(values: np.ndarray, disparity: np.ndarray, shift: float):
@@ -130,20 +137,12 @@ def dibr(views: np.ndarray, rate: int, disparities: np.ndarray) -> np.ndarray:
     """
     views = np.asarray(views)
     disparities = np.asarray(disparities, dtype=np.float64)
-    n = views.shape[0]
     if disparities.shape != views.shape[:3]:
         raise ValueError(f"disparities must have shape {views.shape[:3]}, got {disparities.shape}")
     floats = views.astype(np.float64)
-    m = (n - 1) * rate + 1
-    w = views.shape[2]
-    x = np.arange(w)[None, :].astype(np.float64)
-    out = np.empty((m,) + views.shape[1:], dtype=views.dtype)
-    for k in range(m):
-        i, r = divmod(k, rate)
-        if r == 0:
-            out[k] = views[i]
-            continue
-        t = r / rate
+    x = np.arange(views.shape[2])[None, :].astype(np.float64)
+
+    def between(i: int, t: float) -> np.ndarray:
         # the novel view's disparity as seen from each input (forward-warped, z-ordered) ...
         _, da, va = forward_warp(disparities[i], disparities[i], t)
         _, db, vb = forward_warp(disparities[i + 1], disparities[i + 1], t - 1)
@@ -159,9 +158,7 @@ def dibr(views: np.ndarray, rate: int, disparities: np.ndarray) -> np.ndarray:
         wb = np.where(vb & ~va | near_b, 1.0, np.where(mix, t, 0.0))
         if views.ndim == 4:
             wa, wb = wa[..., None], wb[..., None]
-        image = wa * a + wb * b
         disp = np.where(va & (~vb | (da >= db)), da, db)
-        image = fill_holes(image, disp, va | vb)
-        out[k] = np.clip(np.rint(image), np.iinfo(views.dtype).min, np.iinfo(views.dtype).max) \
-            if views.dtype.kind in "ui" else image
-    return out
+        return fill_holes(wa * a + wb * b, disp, va | vb)
+
+    return _dense_row(views, rate, between)
