@@ -1,5 +1,6 @@
-/* lfcl FFT kernels: batched mixed-radix (2, 3, 4, 5, 8) Stockham passes along the row axis
- * of planar complex arrays, a tiled transpose, and the conversions used by the public API.
+/* lfcl FFT kernels: batched mixed-radix (2, 3, 4, 5, 8, 12, 15) Stockham passes along the row axis
+ * of planar complex arrays, transposes (a local-memory tile, and plain 32 x 32 blocks for CPUs),
+ * and the conversions used by the public API.
  *
  * Layout: "planar" complex data of shape (batch, N, C) hold, for each batch element, the
  * real plane (N, C) followed by the imaginary plane (N, C).  A batch of real EPIs (2P, H, W)
@@ -92,6 +93,10 @@ STOCKHAM_MODES(5, fwd, -1)
 STOCKHAM_MODES(5, inv, 1)
 STOCKHAM_MODES(8, fwd, -1)
 STOCKHAM_MODES(8, inv, 1)
+STOCKHAM_MODES(12, fwd, -1)
+STOCKHAM_MODES(12, inv, 1)
+STOCKHAM_MODES(15, fwd, -1)
+STOCKHAM_MODES(15, inv, 1)
 
 /* Real planes (planes, R, C) -> (planes, C, R) through a TILE x (TILE + 1) local tile. */
 __kernel void transpose(__global const real_t *restrict in, __global real_t *restrict out, const int R,

@@ -1,4 +1,4 @@
-/* lfcl FFT common definitions: precision, complex helpers and the radix-2/3/4/5/8
+/* lfcl FFT common definitions: precision, complex helpers and the radix-2/3/4/5/8/12/15
  * butterflies.  Inlined by the host where a kernel file says #include "fft_common.cl".
  *
  * Complex numbers are handled as pairs of scalars (re, im) and stored interleaved in
@@ -37,6 +37,8 @@ inline real_t hard_threshold(real_t v, real_t tau) { return (v > tau || v < -tau
 #define REP4(M, a, b) REP3(M, a, b) M(3, a, b)
 #define REP5(M, a, b) REP4(M, a, b) M(4, a, b)
 #define REP8(M, a, b) REP5(M, a, b) M(5, a, b) M(6, a, b) M(7, a, b)
+#define REP12(M, a, b) REP8(M, a, b) M(8, a, b) M(9, a, b) M(10, a, b) M(11, a, b)
+#define REP15(M, a, b) REP12(M, a, b) M(12, a, b) M(13, a, b) M(14, a, b)
 
 #define BF1(s) /* length-1 transform: the identity (used to apply fusions alone) */
 
@@ -125,6 +127,159 @@ inline real_t hard_threshold(real_t v, real_t tau) { return (v > tau || v < -tau
         v2i = p2i + q2i;                                                                         \
         v3r = p2r - q2r;                                                                         \
         v3i = p2i - q2i;                                                                         \
+    }
+
+/* Generic 3- and 5-point DFTs on named registers, and the composite radix-12 (4 x 3) and
+ * radix-15 (5 x 3) butterflies built from them: x[3 n1 + n2], DFT over n1, twiddles
+ * W_R^(n2 k1), DFT over n2; X[k1 + N1 k2] lands in v[3 k1 + k2], renamed at the end.
+ * One pass instead of two for lengths with factors 4 x 3 or 5 x 3 (96 = 8 x 12, 600 = 8 x 5 x 15). */
+#define DFT3(r0, i0, r1, i1, r2, i2, s)                                                      \
+    {                                                                                        \
+        const real_t c3_ = (real_t)0.86602540378443864676 * (s);                             \
+        const real_t br_ = r1 + r2, bi_ = i1 + i2;                                           \
+        const real_t dr_ = -c3_ * (i1 - i2), di_ = c3_ * (r1 - r2);                          \
+        const real_t ar_ = r0 - (real_t)0.5 * br_, ai_ = i0 - (real_t)0.5 * bi_;             \
+        r0 += br_;                                                                           \
+        i0 += bi_;                                                                           \
+        r1 = ar_ + dr_;                                                                      \
+        i1 = ai_ + di_;                                                                      \
+        r2 = ar_ - dr_;                                                                      \
+        i2 = ai_ - di_;                                                                      \
+    }
+
+#define DFT5(r0, i0, r1, i1, r2, i2, r3, i3, r4, i4, s)                                           \
+    {                                                                                             \
+        const real_t c1_ = (real_t)0.30901699437494742410, c2_ = (real_t)-0.80901699437494742410; \
+        const real_t s1_ = (real_t)0.95105651629515357212, s2_ = (real_t)0.58778525229247312917;  \
+        const real_t b1r = r1 + r4, b1i = i1 + i4, b2r = r2 + r3, b2i = i2 + i3;                  \
+        const real_t d1r = r1 - r4, d1i = i1 - i4, d2r = r2 - r3, d2i = i2 - i3;                  \
+        const real_t p1r = r0 + c1_ * b1r + c2_ * b2r, p1i = i0 + c1_ * b1i + c2_ * b2i;          \
+        const real_t p2r = r0 + c2_ * b1r + c1_ * b2r, p2i = i0 + c2_ * b1i + c1_ * b2i;          \
+        const real_t e1r = s1_ * d1r + s2_ * d2r, e1i = s1_ * d1i + s2_ * d2i;                    \
+        const real_t e2r = s2_ * d1r - s1_ * d2r, e2i = s2_ * d1i - s1_ * d2i;                    \
+        const real_t q1r = -(s) * e1i, q1i = (s) * e1r, q2r = -(s) * e2i, q2i = (s) * e2r;        \
+        r0 += b1r + b2r;                                                                          \
+        i0 += b1i + b2i;                                                                          \
+        r1 = p1r + q1r;                                                                           \
+        i1 = p1i + q1i;                                                                           \
+        r4 = p1r - q1r;                                                                           \
+        i4 = p1i - q1i;                                                                           \
+        r2 = p2r + q2r;                                                                           \
+        i2 = p2i + q2i;                                                                           \
+        r3 = p2r - q2r;                                                                           \
+        i3 = p2i - q2i;                                                                           \
+    }
+
+#define BF12(s)                                                                                              \
+    {                                                                                                        \
+        DFT4(v0r, v0i, v3r, v3i, v6r, v6i, v9r, v9i, s);                                                     \
+        DFT4(v1r, v1i, v4r, v4i, v7r, v7i, v10r, v10i, s);                                                   \
+        DFT4(v2r, v2i, v5r, v5i, v8r, v8i, v11r, v11i, s);                                                   \
+        CMUL_INPLACE(v4r, v4i, (real_t)(0.86602540378443870761), (s) * (real_t)(0.49999999999999994449));    \
+        CMUL_INPLACE(v5r, v5i, (real_t)(0.50000000000000011102), (s) * (real_t)(0.86602540378443859659));    \
+        CMUL_INPLACE(v7r, v7i, (real_t)(0.50000000000000011102), (s) * (real_t)(0.86602540378443859659));    \
+        CMUL_INPLACE(v8r, v8i, (real_t)(-0.49999999999999977796), (s) * (real_t)(0.86602540378443870761));   \
+        CMUL_INPLACE(v10r, v10i, (real_t)(0.00000000000000006123), (s) * (real_t)(1.00000000000000000000));  \
+        CMUL_INPLACE(v11r, v11i, (real_t)(-1.00000000000000000000), (s) * (real_t)(0.00000000000000012246)); \
+        DFT3(v0r, v0i, v1r, v1i, v2r, v2i, s);                                                               \
+        DFT3(v3r, v3i, v4r, v4i, v5r, v5i, s);                                                               \
+        DFT3(v6r, v6i, v7r, v7i, v8r, v8i, s);                                                               \
+        DFT3(v9r, v9i, v10r, v10i, v11r, v11i, s);                                                           \
+        {                                                                                                    \
+            const real_t u0r = v0r, u0i = v0i;                                                               \
+            const real_t u1r = v1r, u1i = v1i;                                                               \
+            const real_t u2r = v2r, u2i = v2i;                                                               \
+            const real_t u3r = v3r, u3i = v3i;                                                               \
+            const real_t u4r = v4r, u4i = v4i;                                                               \
+            const real_t u5r = v5r, u5i = v5i;                                                               \
+            const real_t u6r = v6r, u6i = v6i;                                                               \
+            const real_t u7r = v7r, u7i = v7i;                                                               \
+            const real_t u8r = v8r, u8i = v8i;                                                               \
+            const real_t u9r = v9r, u9i = v9i;                                                               \
+            const real_t u10r = v10r, u10i = v10i;                                                           \
+            const real_t u11r = v11r, u11i = v11i;                                                           \
+            v1r = u3r;                                                                                       \
+            v1i = u3i;                                                                                       \
+            v2r = u6r;                                                                                       \
+            v2i = u6i;                                                                                       \
+            v3r = u9r;                                                                                       \
+            v3i = u9i;                                                                                       \
+            v4r = u1r;                                                                                       \
+            v4i = u1i;                                                                                       \
+            v5r = u4r;                                                                                       \
+            v5i = u4i;                                                                                       \
+            v6r = u7r;                                                                                       \
+            v6i = u7i;                                                                                       \
+            v7r = u10r;                                                                                      \
+            v7i = u10i;                                                                                      \
+            v8r = u2r;                                                                                       \
+            v8i = u2i;                                                                                       \
+            v9r = u5r;                                                                                       \
+            v9i = u5i;                                                                                       \
+            v10r = u8r;                                                                                      \
+            v10i = u8i;                                                                                      \
+        }                                                                                                    \
+    }
+
+#define BF15(s)                                                                                               \
+    {                                                                                                         \
+        DFT5(v0r, v0i, v3r, v3i, v6r, v6i, v9r, v9i, v12r, v12i, s);                                          \
+        DFT5(v1r, v1i, v4r, v4i, v7r, v7i, v10r, v10i, v13r, v13i, s);                                        \
+        DFT5(v2r, v2i, v5r, v5i, v8r, v8i, v11r, v11i, v14r, v14i, s);                                        \
+        CMUL_INPLACE(v4r, v4i, (real_t)(0.91354545764260086660), (s) * (real_t)(0.40673664307580015276));     \
+        CMUL_INPLACE(v5r, v5i, (real_t)(0.66913060635885823757), (s) * (real_t)(0.74314482547739413310));     \
+        CMUL_INPLACE(v7r, v7i, (real_t)(0.66913060635885823757), (s) * (real_t)(0.74314482547739413310));     \
+        CMUL_INPLACE(v8r, v8i, (real_t)(-0.10452846326765333207), (s) * (real_t)(0.99452189536827340088));    \
+        CMUL_INPLACE(v10r, v10i, (real_t)(0.30901699437494745126), (s) * (real_t)(0.95105651629515353118));   \
+        CMUL_INPLACE(v11r, v11i, (real_t)(-0.80901699437494734024), (s) * (real_t)(0.58778525229247324813));  \
+        CMUL_INPLACE(v13r, v13i, (real_t)(-0.10452846326765333207), (s) * (real_t)(0.99452189536827340088));  \
+        CMUL_INPLACE(v14r, v14i, (real_t)(-0.97814760073380568883), (s) * (real_t)(-0.20791169081775906502)); \
+        DFT3(v0r, v0i, v1r, v1i, v2r, v2i, s);                                                                \
+        DFT3(v3r, v3i, v4r, v4i, v5r, v5i, s);                                                                \
+        DFT3(v6r, v6i, v7r, v7i, v8r, v8i, s);                                                                \
+        DFT3(v9r, v9i, v10r, v10i, v11r, v11i, s);                                                            \
+        DFT3(v12r, v12i, v13r, v13i, v14r, v14i, s);                                                          \
+        {                                                                                                     \
+            const real_t u0r = v0r, u0i = v0i;                                                                \
+            const real_t u1r = v1r, u1i = v1i;                                                                \
+            const real_t u2r = v2r, u2i = v2i;                                                                \
+            const real_t u3r = v3r, u3i = v3i;                                                                \
+            const real_t u4r = v4r, u4i = v4i;                                                                \
+            const real_t u5r = v5r, u5i = v5i;                                                                \
+            const real_t u6r = v6r, u6i = v6i;                                                                \
+            const real_t u7r = v7r, u7i = v7i;                                                                \
+            const real_t u8r = v8r, u8i = v8i;                                                                \
+            const real_t u9r = v9r, u9i = v9i;                                                                \
+            const real_t u10r = v10r, u10i = v10i;                                                            \
+            const real_t u11r = v11r, u11i = v11i;                                                            \
+            const real_t u12r = v12r, u12i = v12i;                                                            \
+            const real_t u13r = v13r, u13i = v13i;                                                            \
+            const real_t u14r = v14r, u14i = v14i;                                                            \
+            v1r = u3r;                                                                                        \
+            v1i = u3i;                                                                                        \
+            v2r = u6r;                                                                                        \
+            v2i = u6i;                                                                                        \
+            v3r = u9r;                                                                                        \
+            v3i = u9i;                                                                                        \
+            v4r = u12r;                                                                                       \
+            v4i = u12i;                                                                                       \
+            v5r = u1r;                                                                                        \
+            v5i = u1i;                                                                                        \
+            v6r = u4r;                                                                                        \
+            v6i = u4i;                                                                                        \
+            v8r = u10r;                                                                                       \
+            v8i = u10i;                                                                                       \
+            v9r = u13r;                                                                                       \
+            v9i = u13i;                                                                                       \
+            v10r = u2r;                                                                                       \
+            v10i = u2i;                                                                                       \
+            v11r = u5r;                                                                                       \
+            v11i = u5i;                                                                                       \
+            v12r = u8r;                                                                                       \
+            v12i = u8i;                                                                                       \
+            v13r = u11r;                                                                                      \
+            v13i = u11i;                                                                                      \
+        }                                                                                                     \
     }
 
 /* Load / store fusions shared by fft.cl and fft_fused.cl.  In scope: tau, lfilt, lfoff (loads)

@@ -69,10 +69,13 @@ def test_batch_dimensions_are_kept(cl_queue):
     np.testing.assert_allclose(spec.get(), np.fft.rfft2(x), rtol=1e-5, atol=1e-4)
 
 
-def test_factorize_prefers_radix_8_and_rejects_other_primes():
+def test_factorize_prefers_radix_8_merges_12_and_15_and_rejects_other_primes():
     assert factorize(512) == [8, 8, 8]
-    assert factorize(600) == [8, 5, 5, 3]
-    assert factorize(90) == [2, 5, 3, 3]
+    assert factorize(600) == [8, 15, 5]  # 15 before 5: measured faster than 8 x 5 x 15
+    assert factorize(96) == [8, 12]
+    assert factorize(480) == [8, 12, 5]
+    assert factorize(90) == [2, 15, 3]
+    assert factorize(243) == [3, 3, 3, 3, 3]
     assert factorize(1) == [1]
     with pytest.raises(ValueError, match="2\\^a 3\\^b 5\\^c"):
         factorize(14)
