@@ -92,47 +92,15 @@ inline real_t hard_threshold(real_t v, real_t tau) { return (v > tau || v < -tau
         v5r = w2r; v5i = w2i; v7r = w3r; v7i = w3i;                                              \
     }
 
-#define BF3(s)                                                                                   \
-    {                                                                                            \
-        const real_t c3_ = (real_t)0.86602540378443864676 * (s);                                \
-        const real_t br_ = v1r + v2r, bi_ = v1i + v2i;                                           \
-        const real_t dr_ = -c3_ * (v1i - v2i), di_ = c3_ * (v1r - v2r);                          \
-        const real_t ar_ = v0r - (real_t)0.5 * br_, ai_ = v0i - (real_t)0.5 * bi_;               \
-        v0r += br_;                                                                              \
-        v0i += bi_;                                                                              \
-        v1r = ar_ + dr_;                                                                         \
-        v1i = ai_ + di_;                                                                         \
-        v2r = ar_ - dr_;                                                                         \
-        v2i = ai_ - di_;                                                                         \
-    }
+#define BF3(s) DFT3(v0r, v0i, v1r, v1i, v2r, v2i, s)
 
-#define BF5(s)                                                                                   \
-    {                                                                                            \
-        const real_t c1_ = (real_t)0.30901699437494742410, c2_ = (real_t)-0.80901699437494742410; \
-        const real_t s1_ = (real_t)0.95105651629515357212, s2_ = (real_t)0.58778525229247312917; \
-        const real_t b1r = v1r + v4r, b1i = v1i + v4i, b2r = v2r + v3r, b2i = v2i + v3i;         \
-        const real_t d1r = v1r - v4r, d1i = v1i - v4i, d2r = v2r - v3r, d2i = v2i - v3i;         \
-        const real_t p1r = v0r + c1_ * b1r + c2_ * b2r, p1i = v0i + c1_ * b1i + c2_ * b2i;       \
-        const real_t p2r = v0r + c2_ * b1r + c1_ * b2r, p2i = v0i + c2_ * b1i + c1_ * b2i;       \
-        const real_t e1r = s1_ * d1r + s2_ * d2r, e1i = s1_ * d1i + s2_ * d2i;                   \
-        const real_t e2r = s2_ * d1r - s1_ * d2r, e2i = s2_ * d1i - s1_ * d2i;                   \
-        const real_t q1r = -(s) * e1i, q1i = (s) * e1r, q2r = -(s) * e2i, q2i = (s) * e2r;       \
-        v0r += b1r + b2r;                                                                        \
-        v0i += b1i + b2i;                                                                        \
-        v1r = p1r + q1r;                                                                         \
-        v1i = p1i + q1i;                                                                         \
-        v4r = p1r - q1r;                                                                         \
-        v4i = p1i - q1i;                                                                         \
-        v2r = p2r + q2r;                                                                         \
-        v2i = p2i + q2i;                                                                         \
-        v3r = p2r - q2r;                                                                         \
-        v3i = p2i - q2i;                                                                         \
-    }
+#define BF5(s) DFT5(v0r, v0i, v1r, v1i, v2r, v2i, v3r, v3i, v4r, v4i, s)
 
-/* Generic 3- and 5-point DFTs on named registers, and the composite radix-12 (4 x 3) and
- * radix-15 (5 x 3) butterflies built from them: x[3 n1 + n2], DFT over n1, twiddles
- * W_R^(n2 k1), DFT over n2; X[k1 + N1 k2] lands in v[3 k1 + k2], renamed at the end.
- * One pass instead of two for lengths with factors 4 x 3 or 5 x 3 (96 = 8 x 12, 600 = 8 x 5 x 15). */
+/* 3- and 5-point DFTs on named registers (BF3 and BF5 above apply them to v0 ...), and the
+ * composite radix-12 (4 x 3) and radix-15 (5 x 3) butterflies built from them: x[3 n1 + n2],
+ * DFT over n1, twiddles W_R^(n2 k1), DFT over n2; X[k1 + N1 k2] lands in v[3 k1 + k2],
+ * renamed at the end.  One pass instead of two for lengths with factors 4 x 3 or 5 x 3
+ * (96 = 8 x 12, 600 = 8 x 15 x 5). */
 #define DFT3(r0, i0, r1, i1, r2, i2, s)                                                      \
     {                                                                                        \
         const real_t c3_ = (real_t)0.86602540378443864676 * (s);                             \

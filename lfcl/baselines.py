@@ -19,6 +19,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .epi import sample_rows
+
 __all__ = ["blend", "dibr", "forward_warp", "fill_holes"]
 
 
@@ -109,24 +111,13 @@ def fill_holes(image: np.ndarray, disparity: np.ndarray, valid: np.ndarray) -> n
 
 
 def _sample_rows(image: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """image (H, W[, C]) sampled at real column positions x (H, W): cubic (Keys, a = -0.5,
-    as lfcl's own shears; linear interpolation blurs fine texture by up to 1.5 dB), edges
-    replicated."""
-    h, w = x.shape
-    x = np.clip(x, 0, w - 1)
-    x0 = np.floor(x).astype(np.int64)
-    f = x - x0
-    rows = np.arange(h)[:, None]
-    # Keys cubic weights for taps x0 - 1 .. x0 + 2
-    weights = [((-0.5 * f + 1.0) * f - 0.5) * f,
-               (1.5 * f - 2.5) * f * f + 1.0,
-               ((-1.5 * f + 2.0) * f + 0.5) * f,
-               (0.5 * f - 0.5) * f * f]
-    out = 0.0
-    for tap, wt in zip(range(-1, 3), weights):
-        col = np.clip(x0 + tap, 0, w - 1)
-        out = out + (wt[..., None] if image.ndim == 3 else wt) * image[rows, col]
-    return out
+    """image (H, W[, C]) sampled at real column positions x (H, W), clamped to the image:
+    lfcl's own cubic row sampler (Keys, as the shears; linear interpolation blurs fine
+    texture by up to 1.5 dB)."""
+    x = np.clip(x, 0, image.shape[1] - 1)
+    if image.ndim == 3:  # channels last -> the sampler's (..., rows, columns)
+        return np.moveaxis(sample_rows(np.moveaxis(image, -1, 0), x), 0, -1)
+    return sample_rows(image, x)
 
 
 def dibr(views: np.ndarray, rate: int, disparities: np.ndarray) -> np.ndarray:

@@ -117,19 +117,15 @@ def estimate_disparity(
 
 def _fill_rows(d: np.ndarray, ok: np.ndarray) -> np.ndarray:
     """Unconfident pixels take the smaller of the nearest confident values left and right on
-    their row (the background: what a disocclusion or an untextured gap usually is)."""
-    from .baselines import _nearest_valid
+    their row (the background: what a disocclusion or an untextured gap usually is); rows
+    with no confident pixel take the median of the confident ones."""
+    from .baselines import fill_holes
 
-    h, w = d.shape
-    rows = np.arange(h)[:, None]
-    left = _nearest_valid(ok, True)
-    right = _nearest_valid(ok, False)
-    dl = np.where(left >= 0, d[rows, np.maximum(left, 0)], np.inf)
-    dr = np.where(right >= 0, d[rows, np.maximum(right, 0)], np.inf)
-    fill = np.minimum(dl, dr)
-    fallback = float(np.median(d[ok])) if ok.any() else 0.0
-    fill = np.where(np.isfinite(fill), fill, fallback)
-    return np.where(ok, d, fill)
+    filled = fill_holes(d, d, ok)  # the neighbour with the smaller disparity is the smaller value
+    empty = ~ok.any(axis=1)
+    if empty.any():
+        filled[empty] = float(np.median(d[ok])) if ok.any() else 0.0
+    return filled
 
 
 def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radius: int = 4) -> np.ndarray:
