@@ -17,6 +17,14 @@
 #define WG 64
 #endif
 
+/* The data step's weight: per row (the captured views), or per pixel for a guided solve
+ * (-D PIXEL_WEIGHTS: known pixels 1, guided pixels their confidence, see lfcl/guide.py). */
+#ifdef PIXEL_WEIGHTS
+#define DATA_WEIGHT(mask, y, i) (mask)[i]
+#else
+#define DATA_WEIGHT(mask, y, i) (mask)[y]
+#endif
+
 /* x = f + alpha * m * (g - f); optionally also copies f to f_copy (used to seed the history). */
 __kernel void data_step(__global const real_t *restrict f, __global const real_t *restrict g,
                         __global const real_t *restrict row_mask, __global real_t *restrict x, const real_t alpha)
@@ -25,7 +33,7 @@ __kernel void data_step(__global const real_t *restrict f, __global const real_t
     const int y = get_global_id(1), H = get_global_size(1);
     const size_t i = ((size_t)get_global_id(2) * H + y) * W + c;
     const real_t fv = f[i];
-    x[i] = fv + alpha * row_mask[y] * (g[i] - fv);
+    x[i] = fv + alpha * DATA_WEIGHT(row_mask, y, i) * (g[i] - fv);
 }
 
 /* One DORE relaxation coefficient per EPI (one work-group per EPI):
@@ -98,7 +106,7 @@ __kernel void dore_update(__global const real_t *restrict fh, __global const rea
     const real_t ft = h + b1 * (h - f1[i]);
     const real_t fn = ft + b2 * (ft - f2[i]);
     f_new[i] = fn;
-    x[i] = fn + alpha * row_mask[y] * (g[i] - fn);
+    x[i] = fn + alpha * DATA_WEIGHT(row_mask, y, i) * (g[i] - fn);
 }
 
 /* Per-EPI squared norms of (a - b) and of a, for the stopping rule. */

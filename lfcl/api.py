@@ -133,6 +133,9 @@ def reconstruct_with_info(
     memory_budget: float = 512e6,
     dual: str = "stabilised",
     luma_only: bool = False,
+    guide: Optional[str] = None,
+    disparity_maps: Optional[np.ndarray] = None,
+    guide_options: Optional[Any] = None,
 ) -> Reconstruction:
     """Like :func:`reconstruct` but also returns the plan, disparity, device and timing."""
     start = time.perf_counter()
@@ -184,6 +187,24 @@ def reconstruct_with_info(
     spectra = frame_spectra(plan.scales, (plan.epi_height, plan.epi_width), dual == "stabilised")
     pre = plan.pre_shear_positions()
     post = plan.post_shear_positions()
+    if guide not in (None, "none", "dibr"):
+        raise ValueError(f"guide must be 'dibr' or None, got {guide!r}")
+    guided = guide == "dibr" or disparity_maps is not None
+    if guided:
+        from .guide import GuideOptions, render_dense
+
+        gopts = guide_options or GuideOptions()
+        if disparity_maps is None:
+            from .disparity import disparity_maps as estimate_maps
+
+            search = int(math.ceil(max(abs(drange[0]), abs(drange[1])))) + 2
+            maps = estimate_maps(arr, max_disparity=search).astype(np.float32)
+        else:
+            maps = np.asarray(disparity_maps, dtype=np.float32)
+            if maps.shape != (n, h, w):
+                raise ValueError(f"disparity_maps must have shape {(n, h, w)} (one map per view), got {maps.shape}")
+        data_range = float(floats.max() - floats.min()) or 1.0
+        dense_pos = plan.dense_shear_positions()
     out = np.empty((plan.output_views, h, w, c), dtype=arr.dtype)
     block = rows_per_block or _rows_per_block(plan, c, memory_budget, solver.arrays_per_epi)
     block = max(1, min(block, h))
@@ -198,7 +219,20 @@ def reconstruct_with_info(
         span = np.where(hi > lo, hi - lo, 1.0).astype(np.float32)
         data = np.zeros((len(rows), plan.epi_height, plan.epi_width), dtype=np.float32)
         data[:, plan.known_rows] = (sheared - lo) / span
-        return rows, data, lo, hi, span
+        if not guided:
+            return rows, (data, None), lo, hi, span
+        values, conf = render_dense(floats[:, y0:y1], maps[:, y0:y1], plan.dense_step, gopts, data_range)
+        nd = plan.dense_rows
+        vrows = values.transpose(1, 3, 0, 2).reshape((y1 - y0) * c, nd, w)
+        crows = np.repeat(conf.transpose(1, 0, 2)[:, None], c, axis=1).reshape((y1 - y0) * c, nd, w)
+        gv = np.empty_like(data)
+        gw = np.zeros_like(data)
+        band = slice(plan.top, plan.top + nd)
+        gv[:, band] = (sample_rows(vrows, dense_pos, plan.shear) - lo) / span
+        gw[:, band] = sample_rows(crows, dense_pos, "linear")
+        gv[:, : plan.top] = gv[:, plan.top : plan.top + 1]  # padding rows: the nearest dense row
+        gv[:, plan.top + nd :] = gv[:, plan.top + nd - 1 : plan.top + nd]
+        return rows, (data, (gv, gw)), lo, hi, span
 
     def finish(y0: int, y1: int, rows, lo, hi, span, solved):
         """Solved EPIs -> post-sheared output rows, captured views pasted back."""
@@ -222,14 +256,17 @@ def reconstruct_with_info(
         chroma_options = dataclasses.replace(options, iterations=max(3, options.iterations // 5))
         chroma_solver = _make_solver(backend, device, plan, chroma_options, precision)
 
-    def solve(data: np.ndarray) -> np.ndarray:
+    def solve(block) -> np.ndarray:
+        data, guidance = block
         if chroma_solver is None:
-            return solver.solve(data, spectra)
+            return solver.solve(data, spectra, guidance)
         solved = np.empty_like(data)  # EPIs ordered (row, channel): Y, Cb, Cr, Y, ...
         luma = np.zeros(len(data), dtype=bool)
         luma[::c] = True
-        solved[luma] = solver.solve(np.ascontiguousarray(data[luma]), spectra)
-        solved[~luma] = chroma_solver.solve(np.ascontiguousarray(data[~luma]), spectra)
+
+        for sel, which in ((luma, solver), (~luma, chroma_solver)):
+            g = None if guidance is None else tuple(np.ascontiguousarray(a[sel]) for a in guidance)
+            solved[sel] = which.solve(np.ascontiguousarray(data[sel]), spectra, g)
         return solved
 
     starts = list(range(0, h, block))
@@ -314,10 +351,10 @@ class _NumpySolver:
         self.options = options
         self.precision = precision
 
-    def solve(self, data: np.ndarray, spectra) -> np.ndarray:
+    def solve(self, data: np.ndarray, spectra, guide=None) -> np.ndarray:
         from .reference import solve
 
-        return solve(data, self.mask, spectra, self.options, precision=self.precision)
+        return solve(data, self.mask, spectra, self.options, precision=self.precision, guide=guide)
 
     def details(self) -> dict:
         return {}

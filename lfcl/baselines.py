@@ -17,11 +17,13 @@ is at x - d in view i + 1.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .epi import sample_rows
 
-__all__ = ["blend", "dibr", "forward_warp", "fill_holes"]
+__all__ = ["blend", "dibr", "warp_pair", "WarpedPair", "forward_warp", "fill_holes"]
 
 
 def _dense_row(views: np.ndarray, rate: int, between) -> np.ndarray:
@@ -120,6 +122,51 @@ def _sample_rows(image: np.ndarray, x: np.ndarray) -> np.ndarray:
     return sample_rows(image, x)
 
 
+@dataclass
+class WarpedPair:
+    """The view at fraction t between inputs i and i + 1 as each of them sees it (DIBR).
+
+    ``a`` / ``b``: input i / i + 1 sampled through its forward-warped disparity map; ``va`` /
+    ``vb``: where that input sees the novel pixel; ``da`` / ``db``: the warped disparities."""
+
+    a: np.ndarray
+    b: np.ndarray
+    va: np.ndarray
+    vb: np.ndarray
+    da: np.ndarray
+    db: np.ndarray
+    t: float
+
+    def blend(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(image, both, disparity): the two blended by distance where they see the same
+        surface, the nearer where they disagree by more than 1 px, holes filled from the
+        background; ``both`` marks the pixels where the two views are blended."""
+        va, vb, da, db, t = self.va, self.vb, self.da, self.db, self.t
+        both = va & vb
+        near_a = both & (da > db + 1.0)
+        near_b = both & (db > da + 1.0)
+        mix = both & ~near_a & ~near_b
+        wa = np.where(va & ~vb | near_a, 1.0, np.where(mix, 1 - t, 0.0))
+        wb = np.where(vb & ~va | near_b, 1.0, np.where(mix, t, 0.0))
+        if self.a.ndim == 3:
+            wa, wb = wa[..., None], wb[..., None]
+        disp = np.where(va & (~vb | (da >= db)), da, db)
+        return fill_holes(wa * self.a + wb * self.b, disp, va | vb), mix, disp
+
+
+def warp_pair(floats: np.ndarray, disparities: np.ndarray, i: int, t: float) -> WarpedPair:
+    """Inputs i and i + 1 (float views (n, H, W[, C]), maps (n, H, W)) warped to fraction t."""
+    x = np.arange(floats.shape[2])[None, :].astype(np.float64)
+    # the novel view's disparity as seen from each input (forward-warped, z-ordered) ...
+    _, da, va = forward_warp(disparities[i], disparities[i], t)
+    _, db, vb = forward_warp(disparities[i + 1], disparities[i + 1], t - 1)
+    # ... through which each input is sampled: novel x is at x + t d in view i and at
+    # x - (1 - t) d in view i + 1
+    a = _sample_rows(floats[i], x + t * np.where(va, da, 0.0))
+    b = _sample_rows(floats[i + 1], x - (1 - t) * np.where(vb, db, 0.0))
+    return WarpedPair(a, b, va, vb, da, db, t)
+
+
 def dibr(views: np.ndarray, rate: int, disparities: np.ndarray) -> np.ndarray:
     """Render the views between inputs from the two nearest inputs and their disparity maps.
 
@@ -131,25 +178,4 @@ def dibr(views: np.ndarray, rate: int, disparities: np.ndarray) -> np.ndarray:
     if disparities.shape != views.shape[:3]:
         raise ValueError(f"disparities must have shape {views.shape[:3]}, got {disparities.shape}")
     floats = views.astype(np.float64)
-    x = np.arange(views.shape[2])[None, :].astype(np.float64)
-
-    def between(i: int, t: float) -> np.ndarray:
-        # the novel view's disparity as seen from each input (forward-warped, z-ordered) ...
-        _, da, va = forward_warp(disparities[i], disparities[i], t)
-        _, db, vb = forward_warp(disparities[i + 1], disparities[i + 1], t - 1)
-        # ... through which each input is sampled: novel x is at x + t d in view i and at
-        # x - (1 - t) d in view i + 1
-        a = _sample_rows(floats[i], x + t * np.where(va, da, 0.0))
-        b = _sample_rows(floats[i + 1], x - (1 - t) * np.where(vb, db, 0.0))
-        both = va & vb
-        near_a = both & (da > db + 1.0)
-        near_b = both & (db > da + 1.0)
-        mix = both & ~near_a & ~near_b
-        wa = np.where(va & ~vb | near_a, 1.0, np.where(mix, 1 - t, 0.0))
-        wb = np.where(vb & ~va | near_b, 1.0, np.where(mix, t, 0.0))
-        if views.ndim == 4:
-            wa, wb = wa[..., None], wb[..., None]
-        disp = np.where(va & (~vb | (da >= db)), da, db)
-        return fill_holes(wa * a + wb * b, disp, va | vb)
-
-    return _dense_row(views, rate, between)
+    return _dense_row(views, rate, lambda i, t: warp_pair(floats, disparities, i, t).blend()[0])

@@ -26,7 +26,7 @@ import numpy as np
 from .device import device_label, get_queue, has_fp64
 from .epi import EPIPlan
 from .fft import PairFFT2D, get_kernel, pair_plan
-from .reference import DORE_EPS, SolverOptions, StopRule, interpolated_start, threshold_levels
+from .reference import DORE_EPS, SolverOptions, StopRule, guided_data, interpolated_start, threshold_levels
 from .shearlets import FrameSpectra
 
 __all__ = ["OpenCLSolver", "DeviceFilters", "device_filters", "solve_on_device"]
@@ -114,20 +114,28 @@ class _Workspace:
         self.beta = cl.Buffer(context, mf, max(2 * batch * real.itemsize, 16))
         self.norms = cl.Buffer(context, mf, max(2 * batch * real.itemsize, 16))
         self.row_mask = cl.Buffer(context, mf, h * real.itemsize)
+        self.weight = None  # per-pixel data weights, allocated for guided solves
+
+    def ensure_weights(self, context):
+        if self.weight is None:
+            self.weight = _cl().Buffer(context, _cl().mem_flags.READ_WRITE, self.g.size)
+        return self.weight
 
 
-def bytes_per_epi(shape, dtype) -> int:
-    """Device memory one EPI of the batch needs (without the filters): 10 planes."""
+def bytes_per_epi(shape, dtype, guided: bool = False) -> int:
+    """Device memory one EPI of the batch needs (without the filters): 10 planes, 11 guided."""
     h, w = shape
-    return 10 * h * w * np.dtype(dtype).itemsize
+    return (11 if guided else 10) * h * w * np.dtype(dtype).itemsize
 
 
 def solve_on_device(queue, data: np.ndarray, row_mask: np.ndarray, known_rows: np.ndarray,
                     spectra: FrameSpectra, options: SolverOptions = SolverOptions(), *,
-                    precision: str = "float32", batch: Optional[int] = None, callback=None) -> np.ndarray:
-    """Inpaint EPIs (B, H, W) with a per-row mask on an OpenCL queue; returns (B, H, W)."""
+                    precision: str = "float32", batch: Optional[int] = None, callback=None,
+                    guide=None) -> np.ndarray:
+    """Inpaint EPIs (B, H, W) with a per-row mask on an OpenCL queue; returns (B, H, W).
+    ``guide=(values, weights)`` as in :func:`lfcl.reference.solve`."""
     engine = _Engine(queue, spectra, options, precision, row_mask, known_rows)
-    return engine.solve(np.asarray(data), batch=batch, callback=callback)
+    return engine.solve(np.asarray(data), batch=batch, callback=callback, guide=guide)
 
 
 class _Engine:
@@ -146,9 +154,8 @@ class _Engine:
         self.fft: PairFFT2D = pair_plan(ctx, (h, w), self.real)
         self.filters = device_filters(ctx, spectra, self.real)
         defines = (f"WG={REDUCTION_WG}",) + (("ACC_DOUBLE",) if has_fp64(queue.device) else ())
-        self.k_data = get_kernel(ctx, "solver.cl", self.real, "data_step", defines)
+        self._defines = defines
         self.k_beta = get_kernel(ctx, "solver.cl", self.real, "dore_beta", defines)
-        self.k_update = get_kernel(ctx, "solver.cl", self.real, "dore_update", defines)
         self.k_norms = get_kernel(ctx, "solver.cl", self.real, "change_norms", defines)
         self.row_mask = np.ascontiguousarray(row_mask, dtype=self.real).ravel()
         if self.row_mask.size != h:
@@ -165,9 +172,14 @@ class _Engine:
         self.alpha = self.real.type(options.relaxation)
         self._workspace: Optional[_Workspace] = None
 
-    def default_batch(self) -> int:
+    def _pointwise(self, name: str, guided: bool):
+        """data_step / dore_update; the guided variant weighs the data step per pixel."""
+        defines = self._defines + (("PIXEL_WEIGHTS",) if guided else ())
+        return get_kernel(self.queue.context, "solver.cl", self.real, name, defines)
+
+    def default_batch(self, guided: bool = False) -> int:
         dev = self.queue.device
-        per = bytes_per_epi(self.shape, self.real)
+        per = bytes_per_epi(self.shape, self.real, guided)
         cl = _cl()
         if dev.type & cl.device_type.GPU:
             budget = 0.5 * dev.global_mem_size - 2 * self.filters.plane_bytes * self.filters.channels
@@ -183,25 +195,29 @@ class _Engine:
             self._workspace = ws
         return self._workspace
 
-    def solve(self, data: np.ndarray, batch: Optional[int] = None, callback=None) -> np.ndarray:
+    def solve(self, data: np.ndarray, batch: Optional[int] = None, callback=None, guide=None) -> np.ndarray:
         if data.ndim == 2:
             data = data[None]
+            guide = None if guide is None else tuple(np.asarray(a)[None] for a in guide)
         if data.shape[1:] != self.shape:
             raise ValueError(f"EPI shape {data.shape[1:]} does not match the plan {self.shape}")
-        batch = int(batch or self.default_batch())
+        batch = int(batch or self.default_batch(guide is not None))
         batch += batch % 2  # EPIs go in pairs
         out = np.empty(data.shape, dtype=self.real)
+
+        def padded(a):  # an odd chunk gets an empty EPI: it stays zero
+            a = np.ascontiguousarray(a, dtype=self.real)
+            return np.concatenate([a, np.zeros((1,) + self.shape, self.real)]) if len(a) % 2 else a
+
         for s in range(0, data.shape[0], batch):
-            chunk = data[s : s + batch]
-            n = len(chunk)
-            if n % 2:  # pad with an empty EPI: it stays zero
-                chunk = np.concatenate([chunk, np.zeros((1,) + self.shape, chunk.dtype)])
-            self.enqueue(np.ascontiguousarray(chunk, dtype=self.real), callback=callback)
-            out[s : s + n] = self.fetch(len(chunk))[:n]
+            n = len(data[s : s + batch])
+            chunk_guide = None if guide is None else tuple(padded(a[s : s + batch]) for a in guide)
+            self.enqueue(padded(data[s : s + batch]), callback=callback, guide=chunk_guide)
+            out[s : s + n] = self.fetch(n + n % 2)[:n]
         return out
 
     # -- the iteration, enqueued without host round trips ------------------------------------
-    def enqueue(self, chunk: np.ndarray, callback=None) -> None:
+    def enqueue(self, chunk: np.ndarray, callback=None, guide=None) -> None:
         cl = _cl()
         q = self.queue
         b = chunk.shape[0]
@@ -209,14 +225,23 @@ class _Engine:
         h, w = self.shape
         fft = self.fft
         real = self.real.type
-        # the host array must outlive the non-blocking upload: keep it until fetch()
+        guided = guide is not None
+        # the host arrays must outlive the non-blocking uploads: keep them until fetch()
         self._upload = np.ascontiguousarray(chunk * self.row_mask[None, :, None], dtype=self.real)
+        if guided:  # g holds the data step's target (known rows: data; elsewhere: the guide)
+            weight, target = guided_data(self._upload, self.row_mask[None, :, None], guide[0], guide[1])
+            self._upload, self._upload_w = np.ascontiguousarray(target), np.ascontiguousarray(weight)
+            cl.enqueue_copy(q, ws.ensure_weights(q.context), self._upload_w, is_blocking=False)
         cl.enqueue_copy(q, ws.g, self._upload, is_blocking=False)
+        mask_arg = ws.weight if guided else ws.row_mask
+        k_data, k_update = self._pointwise("data_step", guided), self._pointwise("dore_update", guided)
         gsize = (w, h, b)
         f, f1, f2, f_new = ws.f
         pairs = b // 2
         nbytes = b * h * w * self.real.itemsize
-        if self.options.init == "lowpass":  # f0 = low-pass(g): analysis + synthesis, low-pass channel only
+        if guided:  # the first estimate is the guide itself (with the data on the known rows)
+            res = ws.g
+        elif self.options.init == "lowpass":  # f0 = low-pass(g): analysis + synthesis, low-pass channel only
             cl.enqueue_copy(q, ws.x, ws.g, byte_count=nbytes)
             fft.forward(q, ws.x, ws.work[0], pairs, out=ws.spectrum)
             res = fft.inverse(q, ws.spectrum, ws.work[0], ws.work[1], pairs, load_filter=(self.filters.lowpass, 0))
@@ -226,7 +251,7 @@ class _Engine:
             res = ws.work[0]
         for dst in (f, f1, f2):
             cl.enqueue_copy(q, dst, res, byte_count=nbytes)
-        self.k_data(q, gsize, None, f, ws.g, ws.row_mask, ws.x, self.alpha)
+        k_data(q, gsize, None, f, ws.g, mask_arg, ws.x, self.alpha)
         dore = self.options.method == "dore"
         if not dore:
             cl.enqueue_fill_buffer(q, ws.beta, np.zeros(1, self.real), 0, 2 * b * self.real.itemsize)
@@ -245,7 +270,7 @@ class _Engine:
                     self.k_beta(q, (b * REDUCTION_WG,), (REDUCTION_WG,), f_hat, f1, f2, ws.g, ws.beta,
                                 np.int32(h), np.int32(w), np.int32(self.top), np.int32(self.step),
                                 np.int32(self.known), np.int32(stage), real(DORE_EPS))
-            self.k_update(q, gsize, None, f_hat, f1, f2, ws.beta, ws.g, ws.row_mask, f_new, ws.x, self.alpha)
+            k_update(q, gsize, None, f_hat, f1, f2, ws.beta, ws.g, mask_arg, f_new, ws.x, self.alpha)
             converged = False
             if stop.wants_change(i):
                 self.k_norms(q, (b * REDUCTION_WG,), (REDUCTION_WG,), f_new, f, ws.norms, np.int32(h * w))
@@ -297,8 +322,8 @@ class OpenCLSolver:
             self._build_seconds = time.perf_counter() - t0
         return self._engine
 
-    def solve(self, data: np.ndarray, spectra: FrameSpectra) -> np.ndarray:
-        return self._engine_for(spectra).solve(data)
+    def solve(self, data: np.ndarray, spectra: FrameSpectra, guide=None) -> np.ndarray:
+        return self._engine_for(spectra).solve(data, guide=guide)
 
     def details(self) -> dict:
         return {"setup_seconds": round(self._build_seconds, 3)}

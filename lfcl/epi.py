@@ -30,7 +30,7 @@ __all__ = [
     "DisparityRangeError",
 ]
 
-SHEAR_METHODS = ("cubic", "linear", "nearest")
+SHEAR_METHODS = ("lanczos6", "lanczos4", "lanczos3", "cubic", "linear", "nearest")
 
 
 class DisparityRangeError(ValueError):
@@ -112,6 +112,13 @@ class EPIPlan:
         u = np.arange(self.epi_width, dtype=np.float64)
         i = np.arange(self.n_views, dtype=np.float64)[:, None]
         return u[None, :] - self.left - i * self.dmin
+
+    def dense_shear_positions(self) -> np.ndarray:
+        """(dense rows, W_epi) source x in dense row r for every canvas column: u - left - r dmin / D
+        (the pre-shear of a render of every dense row, e.g. a guide)."""
+        u = np.arange(self.epi_width, dtype=np.float64)
+        r = np.arange(self.dense_rows, dtype=np.float64)[:, None]
+        return u[None, :] - self.left - r * self.dmin / self.dense_step
 
     def post_shear_positions(self) -> np.ndarray:
         """(M, width) canvas column for every output pixel x: x + left + r * dmin / D."""
@@ -225,6 +232,14 @@ def _cubic_weights(t: np.ndarray) -> list[np.ndarray]:
     ]
 
 
+def _lanczos_weights(t: np.ndarray, a: int) -> tuple[range, list[np.ndarray]]:
+    """Lanczos-a (windowed sinc) weights for taps -a + 1 .. a from the floor, normalised to sum 1."""
+    taps = range(-a + 1, a + 1)
+    weights = [np.sinc(t - k) * np.sinc((t - k) / a) for k in taps]
+    total = sum(weights)
+    return taps, [w / total for w in weights]
+
+
 def sample_rows(rows: np.ndarray, positions: np.ndarray, method: str = "cubic") -> np.ndarray:
     """Resample rows at fractional positions with edge replication.
 
@@ -246,10 +261,14 @@ def sample_rows(rows: np.ndarray, positions: np.ndarray, method: str = "cubic") 
         i0 = np.clip(base, 0, w_in - 1)
         i1 = np.clip(base + 1, 0, w_in - 1)
         return rows[..., row_idx, i0] * (1 - frac) + rows[..., row_idx, i1] * frac
-    if method != "cubic":
+    if method.startswith("lanczos"):
+        taps, weights = _lanczos_weights(frac, int(method[len("lanczos"):]))
+    elif method == "cubic":
+        taps, weights = (-1, 0, 1, 2), _cubic_weights(frac)
+    else:
         raise ValueError(f"unknown interpolation {method!r}")
     out = None
-    for tap, weight in zip((-1, 0, 1, 2), _cubic_weights(frac)):
+    for tap, weight in zip(taps, weights):
         idx = np.clip(base + tap, 0, w_in - 1)
         term = rows[..., row_idx, idx] * weight
         out = term if out is None else out + term

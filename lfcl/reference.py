@@ -23,7 +23,7 @@ import numpy as np
 
 from .shearlets import FrameSpectra
 
-__all__ = ["SolverOptions", "threshold_levels", "solve", "DORE_EPS"]
+__all__ = ["SolverOptions", "threshold_levels", "solve", "guided_data", "DORE_EPS"]
 
 #: Guard added to the DORE denominators (Gao's solver divides without one; an all-known or
 #: converged EPI would give 0 / 0).
@@ -181,6 +181,7 @@ def solve(
     precision: str = "float32",
     callback: Optional[Callable[[int, np.ndarray], None]] = None,
     fft=None,
+    guide: Optional[tuple[np.ndarray, np.ndarray]] = None,
 ) -> np.ndarray:
     """Inpaint a batch of EPIs.
 
@@ -188,6 +189,10 @@ def solve(
     1 where known.  Returns the reconstruction (B, H, W) in ``precision``.
     ``callback(i, f)`` is called after each iteration (used by tests and benchmarks);
     ``fft`` replaces numpy.fft (see :class:`_Transform`).
+    ``guide=(values, weights)``, both (B, H, W): a render of every pixel (e.g. DIBR, see
+    :mod:`lfcl.guide`) that is the first estimate and, where ``weights`` > 0, a soft
+    observation: the data step pulls unknown pixels toward ``values`` with that weight
+    (known pixels keep weight 1 and their data).  The DORE step sizes use the known pixels only.
     """
     real, _ = _dtypes(precision)
     g = np.asarray(data, dtype=real)
@@ -200,8 +205,13 @@ def solve(
     transform = _Transform(spectra, precision, fft)
     alpha = real(options.relaxation)
     levels = threshold_levels(options)
+    weight, target = m, g  # the data step's per-pixel weight and target
+    if guide is not None:
+        weight, target = guided_data(g, m, guide[0], guide[1])
 
-    if options.init == "lowpass":
+    if guide is not None:
+        f = target.copy()
+    elif options.init == "lowpass":
         f = transform.lowpass(g)
     else:
         known = np.nonzero(np.asarray(mask).reshape(-1, *g.shape[-2:])[0, :, 0])[0]
@@ -210,7 +220,7 @@ def solve(
     f_prev2 = f.copy()
     stop = StopRule(options.tolerance, len(levels))
     for i, level in enumerate(levels):
-        x = f + alpha * m * (g - f)
+        x = f + alpha * weight * (target - f)
         f_hat = transform.threshold_step(x, level)
         if options.method == "dore":
             f_new = _dore(f_hat, f_prev1, f_prev2, g, m)
@@ -227,6 +237,19 @@ def solve(
         if converged:
             break
     return f
+
+
+def guided_data(g: np.ndarray, m: np.ndarray, values: np.ndarray, weights: np.ndarray):
+    """(weight, target) planes of the guided data step: known pixels weight 1 and their
+    data, the others the guide's weight (clipped to [0, 1]) and value."""
+    real = g.dtype
+    values = np.asarray(values, dtype=real)
+    w = np.clip(np.asarray(weights, dtype=real), 0, 1)
+    if values.shape != g.shape or w.shape != g.shape:
+        raise ValueError(f"guide planes {values.shape}, {w.shape} do not match the EPIs {g.shape}")
+    weight = m + (1 - m) * w
+    target = m * g + (1 - m) * values
+    return weight.astype(real), target.astype(real)
 
 
 def _relaxation_step(f_a: np.ndarray, f_b: np.ndarray, g: np.ndarray, m: np.ndarray) -> np.ndarray:

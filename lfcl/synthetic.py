@@ -63,6 +63,21 @@ class LayeredScene:
             image = alpha * colour + (1 - alpha) * image
         return image.astype(np.float32)
 
+    def disparity_map(self, position: float) -> np.ndarray:
+        """Ground-truth disparity (H, W) of the view at ``position``: the disparity of the
+        nearest layer that covers each pixel (alpha above one half)."""
+        y, x = np.mgrid[0 : self.height, 0 : self.width].astype(np.float64)
+        out = np.zeros((self.height, self.width))
+        for layer in self.layers:
+            if layer.centre is None:
+                out[:] = layer.disparity
+                continue
+            cy, cx = layer.centre
+            xs = x + position * layer.disparity
+            covered = layer.radius - np.sqrt((y - cy) ** 2 + (xs - cx) ** 2) + 0.5 > 0.5
+            out[covered] = layer.disparity
+        return out
+
     def views(self, positions) -> np.ndarray:
         """Views at the given positions, stacked: (n, H, W, C) float32."""
         return np.stack([self.render(p) for p in positions])

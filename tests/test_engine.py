@@ -148,3 +148,21 @@ def test_engine_stop_rule_matches_the_reference(cl_queue, epi_problem):  # noqa:
     solve_on_device(cl_queue, data[:2], mask[:, 0], plan.known_rows, spectra, opts, precision="float64",
                     callback=lambda i, f: dev.append(i))
     assert len(dev) == len(ref) < 200
+
+
+def test_guided_engine_reproduces_the_guided_reference(cl_queue, epi_problem):  # noqa: F811
+    """Per-pixel data weights (a guide) on the device: the same iteration as the reference."""
+    data, mask, spectra, truth, plan, sl = epi_problem
+    rng = np.random.default_rng(3)
+    values = np.clip(truth + rng.normal(0, 0.05, truth.shape), 0, 1)[:3]
+    weights = rng.uniform(0, 1, truth.shape)[:3]
+    options = SolverOptions(iterations=12, lambda_max=0.5)
+    for precision in _precisions(cl_queue):
+        ref = solve(data[:3], mask, spectra, options, precision=precision, guide=(values, weights))
+        dev = solve_on_device(cl_queue, data[:3], mask[:, 0], plan.known_rows, spectra, options, precision=precision,
+                              guide=(values, weights))
+        diff = np.abs(ref.astype(np.float64) - dev)
+        if precision == "float64":
+            assert diff.max() < 1e-8
+        else:
+            assert diff.max() < 0.03 and np.percentile(diff, 99.9) < 2e-3

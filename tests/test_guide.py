@@ -1,0 +1,102 @@
+"""Disparity guidance: the DIBR render of every dense row as start and soft data."""
+
+import numpy as np
+import pytest
+
+import lfcl
+from lfcl.baselines import dibr
+from lfcl.guide import GuideOptions, noise_level, render_dense
+from lfcl.metrics import psnr
+from lfcl.reference import SolverOptions, guided_data, solve
+from lfcl.synthetic import make_scene
+
+
+def _scene(rate=4, n=3, disparities=(0.0, 3.0), height=8, width=96, seed=7):
+    scene = make_scene(height=height, width=width, disparities=disparities, seed=seed)
+    positions = np.arange((n - 1) * rate + 1) / rate
+    truth = scene.views(positions)
+    maps = np.stack([scene.disparity_map(p) for p in positions[::rate]])
+    return scene, truth, maps
+
+
+def _left_out(views, truth, rate):
+    return np.mean([psnr(views[k], truth[k], 1.0) for k in range(len(truth)) if k % rate])
+
+
+def test_render_is_the_dibr_view_and_trusts_only_what_both_inputs_agree_on():
+    scene, truth, maps = _scene()
+    inputs = truth[::4]
+    values, conf = render_dense(inputs.astype(np.float64), maps, 4)
+    np.testing.assert_allclose(values, dibr(inputs.astype(np.float64), 4, maps), atol=1e-6)
+    assert values.shape == truth.shape and conf.shape == truth.shape[:3]
+    assert np.all(conf[::4] == 1) and conf.min() >= 0 and conf.max() <= 1
+    # a background pixel far from the disc: both inputs see it and agree -> trusted
+    mid = conf[2]
+    assert np.median(mid) > 0.9
+    # pixels neither input sees after warping (holes) or only one sees get no weight by default
+    assert (mid < 0.1).any()
+    looser = render_dense(inputs.astype(np.float64), maps, 4, GuideOptions(single=0.5))[1]
+    assert looser[2].sum() > mid.sum()
+
+
+def test_noise_level_of_gaussian_noise():
+    rng = np.random.default_rng(0)
+    views = 0.5 + rng.normal(0, 0.01, size=(3, 64, 128))
+    assert noise_level(views) == pytest.approx(0.01, rel=0.1)
+    assert noise_level(np.zeros((2, 8, 8))) == 0.0
+
+
+def test_guided_data_weights_known_rows_one_and_the_rest_by_confidence():
+    g = np.zeros((1, 4, 3), np.float32)
+    g[0, 1] = 0.7
+    m = np.zeros((1, 4, 3), np.float32)
+    m[0, 1] = 1
+    values = np.full((1, 4, 3), 0.2, np.float32)
+    weights = np.full((1, 4, 3), 0.5, np.float32)
+    w, target = guided_data(g, m, values, weights)
+    np.testing.assert_allclose(w[0, 1], 1.0)
+    np.testing.assert_allclose(w[0, 0], 0.5)
+    np.testing.assert_allclose(target[0, 1], 0.7)
+    np.testing.assert_allclose(target[0, 2], 0.2)
+    with pytest.raises(ValueError, match="do not match"):
+        guided_data(g, m, values[:, :2], weights)
+
+
+def test_a_zero_weight_guide_is_only_a_start():
+    """With no soft data, the guided solve is the plain solve from another first estimate."""
+    from lfcl.epi import plan_epis
+    from lfcl.shearlets import frame_spectra
+
+    plan = plan_epis(3, 40, 2, 0, 2)
+    rng = np.random.default_rng(1)
+    data = np.zeros((2, plan.epi_height, plan.epi_width))
+    data[:, plan.known_rows] = rng.uniform(0, 1, (2, 3, plan.epi_width))
+    spectra = frame_spectra(plan.scales, (plan.epi_height, plan.epi_width))
+    start = rng.uniform(0, 1, data.shape)
+    opts = SolverOptions(iterations=3)
+    a = solve(data, plan.mask(), spectra, opts, precision="float64", guide=(start, np.zeros_like(start)))
+    b = solve(data, plan.mask(), spectra, opts, precision="float64", guide=(start, np.ones_like(start)))
+    assert not np.allclose(a, b)
+    assert np.all(np.isfinite(a))
+
+
+@pytest.mark.parametrize("backend", ["numpy", None])
+def test_guided_reconstruction_with_true_maps_is_not_below_dibr(backend):
+    """The sparse prior repairs what the render gets wrong (holes, edges) and keeps the rest."""
+    rate = 4
+    scene, truth, maps = _scene(rate=rate)
+    inputs = truth[::rate]
+    plain = lfcl.reconstruct(inputs, rate, disparity=(0, 3), backend=backend, shear="lanczos6")
+    guided = lfcl.reconstruct(inputs, rate, disparity=(0, 3), backend=backend, disparity_maps=maps,
+                              shear="lanczos6", iterations=10, lambda_max=0.5)
+    render = dibr(inputs, rate, maps)
+    g, p, r = (_left_out(v, truth, rate) for v in (guided, plain, render))
+    assert g >= r - 0.1 and g > p
+
+
+def test_disparity_maps_of_the_wrong_shape_are_refused():
+    _, truth, maps = _scene()
+    with pytest.raises(ValueError, match="one map per view"):
+        lfcl.reconstruct(truth[::4], 4, disparity=(0, 3), disparity_maps=maps[:, :4], backend="numpy")
+    with pytest.raises(ValueError, match="guide must be"):
+        lfcl.reconstruct(truth[::4], 4, disparity=(0, 3), guide="magic", backend="numpy")
