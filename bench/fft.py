@@ -39,7 +39,7 @@ def median_times(fns: dict, repeat: int) -> dict:
     are what this bench reports); each timing follows an untimed call of the same
     candidate, so none pays for the others having evicted its data from the caches."""
     times = {name: [] for name in fns}
-    for fn, finish, calls in fns.values():  # warm-up
+    for fn, finish, _calls in fns.values():  # warm-up
         fn()
         finish()
     for _ in range(repeat):
@@ -70,7 +70,8 @@ def main(argv=None) -> int:
     threads = os.cpu_count() or 1
     queue = get_queue(args.device)
     label = device_label(queue.device)
-    print(f"device: {label}; CPU peers with {threads} threads; float32; us per real 2-D transform (median of {args.repeat})")
+    print(f"device: {label}; CPU peers with {threads} threads; float32; "
+          f"us per real 2-D transform (median of {args.repeat})")
     try:
         import scipy.fft as sfft
     except ImportError:
@@ -97,16 +98,21 @@ def main(argv=None) -> int:
             queue.finish()
             first_call = time.perf_counter() - t0
             row = {"size": [h, w], "batch": batch, "first_call_s": round(first_call, 3)}
-            forward = lambda: plan.forward(queue, xd.data, work.data, batch // 2, out=out.data)  # noqa: E731
-            nothing = lambda: None  # noqa: E731
+            # the candidates bind this iteration's arrays as defaults (timed within the iteration)
+            def forward(plan=plan, xd=xd, work=work, out=out, pairs=batch // 2):
+                plan.forward(queue, xd.data, work.data, pairs, out=out.data)
+
+            def nothing():
+                return None
+
             fns = {
                 "lfcl_streamed": (forward, queue.finish, args.stream),
                 "lfcl_single": (forward, queue.finish, 1),
-                "lfcl_rfft2": (lambda: fft.rfft2(xd), queue.finish, 1),
-                "numpy": (lambda: np.fft.rfft2(x), nothing, 1),
+                "lfcl_rfft2": (lambda xd=xd: fft.rfft2(xd), queue.finish, 1),
+                "numpy": (lambda x=x: np.fft.rfft2(x), nothing, 1),
             }
             if sfft is not None:
-                fns["scipy"] = (lambda: sfft.rfft2(x, workers=threads), nothing, 1)
+                fns["scipy"] = (lambda x=x: sfft.rfft2(x, workers=threads), nothing, 1)
             if pyfftw is not None:
                 a = pyfftw.empty_aligned((batch, h, w), "float32")
                 a[:] = x

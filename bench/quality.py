@@ -127,9 +127,11 @@ def main(argv=None) -> int:
             r = run_case(scene, rate, bands, args.backend, not args.no_published)
             rows.append(r)
             print(
-                f"{scene} x{rate}: disparity {r['disparity'][0]:+.2f}..{r['disparity'][1]:+.2f} ({r['disparity_source']}) "
+                f"{scene} x{rate}: disparity {r['disparity'][0]:+.2f}..{r['disparity'][1]:+.2f} "
+                f"({r['disparity_source']}) "
                 f"lfcl {r['lfcl']['psnr_mean']:.2f}/{r['lfcl']['psnr_min']:.2f} dB {r['lfcl']['seconds']} s | "
-                f"published {r.get('published', {}).get('psnr_mean', float('nan')):.2f} | blend {r['blend']['psnr_mean']:.2f}",
+                f"published {r.get('published', {}).get('psnr_mean', float('nan')):.2f} | "
+                f"blend {r['blend']['psnr_mean']:.2f}",
                 file=sys.stderr, flush=True,
             )
     out = Path(args.out)
@@ -140,9 +142,10 @@ def main(argv=None) -> int:
     print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         lf, pb, bl = r["lfcl"], r.get("published", {"psnr_mean": float("nan")}), r["blend"]
-        print(f"| {r['scene']} | x{r['rate']} | {r['disparity'][0]:+.1f} .. {r['disparity'][1]:+.1f} ({r['disparity_source']}) | "
-              f"{lf['psnr_mean']:.2f} / {lf['psnr_min']:.2f} | {lf['ssim']:.4f} | {lf['seconds']:.1f} | {pb['psnr_mean']:.2f} | "
-              f"{bl['psnr_mean']:.2f} / {bl['psnr_min']:.2f} | {bl['ssim']:.4f} | {lf['psnr_mean'] - bl['psnr_mean']:+.2f} |")
+        print(f"| {r['scene']} | x{r['rate']} | {r['disparity'][0]:+.1f} .. {r['disparity'][1]:+.1f} "
+              f"({r['disparity_source']}) | {lf['psnr_mean']:.2f} / {lf['psnr_min']:.2f} | {lf['ssim']:.4f} | "
+              f"{lf['seconds']:.1f} | {pb['psnr_mean']:.2f} | {bl['psnr_mean']:.2f} / {bl['psnr_min']:.2f} | "
+              f"{bl['ssim']:.4f} | {lf['psnr_mean'] - bl['psnr_mean']:+.2f} |")
     device = rows[0]["lfcl"]["device"] if rows else "-"
     print(f"\nDevice: {device}. Bands: {args.bands} x {args.rows} image rows per scene.")
     print(json.dumps({"quality": [{k: r[k] for k in ("scene", "rate")} | {

@@ -109,9 +109,11 @@ def main(argv=None) -> int:
             if "pyfftw_ms" in row:
                 row["ratio_opencl_pyfftw"] = row["opencl_ms"] / row["pyfftw_ms"]
             rows.append(row)
-            print(f"{h}x{w} J={j} K={spectra.channels:3d}: opencl {row['opencl_ms']:7.1f}  numpy {row['numpy_ms']:7.1f}  "
+            print(f"{h}x{w} J={j} K={spectra.channels:3d}: opencl {row['opencl_ms']:7.1f}  "
+                  f"numpy {row['numpy_ms']:7.1f}  "
                   f"scipy {row.get('scipy_ms', float('nan')):7.1f}  pyfftw {row.get('pyfftw_ms', float('nan')):7.1f}  "
-                  f"ratio opencl/pyfftw {row.get('ratio_opencl_pyfftw', float('nan')):.2f}  (setup {row['opencl_setup_s']} s)",
+                  f"ratio opencl/pyfftw {row.get('ratio_opencl_pyfftw', float('nan')):.2f}  "
+                  f"(setup {row['opencl_setup_s']} s)",
                   flush=True)
     print(json.dumps({"bench": "solver", "device": label, "threads": threads, "rows": rows}))
     return 0

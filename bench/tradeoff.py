@@ -34,12 +34,13 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
+from quality import score  # noqa: E402
+
 import lfcl  # noqa: E402
 from lfcl.baselines import blend, dibr  # noqa: E402
 from lfcl.disparity import disparity_maps, estimate_disparity, propagate_disparity  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder, read_image  # noqa: E402
 from lfcl.synthetic import make_scene  # noqa: E402
-from quality import score  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 DEFAULT_SWEEP_CASES = "hci_backgammon_row4:2,hci_backgammon_row4:4,lytro_2067_row05:2,hci_tower_row4:2,synthetic:4"
@@ -265,7 +266,7 @@ def figures(rows_out: list[dict], epi, out_dir: Path, name: str) -> None:
         err = np.abs(rec - truth).mean(axis=-1) if truth.ndim == 3 else np.abs(rec - truth)
         peak = 255.0 if epi["views"].dtype == np.uint8 else 1.0
         fig, axes = plt.subplots(4, 1, figsize=(10, 6.5))
-        for ax, img, title in zip(axes, [sparse, rec, truth], ["input rows (every %d-th view)" % epi["rate"],
+        for ax, img, title in zip(axes, [sparse, rec, truth], [f"input rows (every {epi['rate']}-th view)",
                                                               "lfcl best", "ground truth"]):
             ax.imshow(np.clip(img / peak, 0, 1), aspect="auto", interpolation="nearest")
             ax.set_title(title, fontsize=8)
@@ -283,13 +284,14 @@ def figures(rows_out: list[dict], epi, out_dir: Path, name: str) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--cases", help=f"scene:rate,... (default: every shared scene: {ALL_CASES})")
-    ap.add_argument("--sweep", action="store_true", help="every knob (default cases: %s)" % DEFAULT_SWEEP_CASES)
+    ap.add_argument("--sweep", action="store_true", help=f"every knob (default cases: {DEFAULT_SWEEP_CASES})")
     ap.add_argument("--rows", type=int, default=16, help="rows in the band of each case")
     ap.add_argument("--points", help="comma-separated subset of: " + ", ".join(POINTS))
     ap.add_argument("--epi-case", default="hci_backgammon_row4:4", help="case whose EPI is drawn")
     ap.add_argument("--backend", choices=["opencl", "numpy"])
     ap.add_argument("--name", help="output name (default tradeoff, or sweep with --sweep)")
-    ap.add_argument("--replot", action="store_true", help="only redo tables and figures from NAME.json (and NAME_epi.npz)")
+    ap.add_argument("--replot", action="store_true",
+                    help="only redo tables and figures from NAME.json (and NAME_epi.npz)")
     args = ap.parse_args(argv)
     names = args.points.split(",") if args.points else (list(POINTS) if args.sweep else PRESET_POINTS)
     unknown = [n for n in names if n not in POINTS]

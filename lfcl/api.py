@@ -13,8 +13,9 @@ import dataclasses
 import math
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Optional, Sequence, Union
+from typing import Any, Union
 
 import numpy as np
 
@@ -39,7 +40,7 @@ class Reconstruction:
     disparity: tuple[float, float]
     disparity_source: str
     options: SolverOptions
-    quality: Optional[str]  # the preset that set the iterations (None: given explicitly)
+    quality: str | None  # the preset that set the iterations (None: given explicitly)
     precision: str
     backend: str
     device: str
@@ -86,10 +87,10 @@ def _from_float(x: np.ndarray, dtype: np.dtype) -> np.ndarray:
     return x.astype(dtype)
 
 
-def _parse_disparity(disparity: DisparityArg) -> Optional[tuple[float, float]]:
+def _parse_disparity(disparity: DisparityArg) -> tuple[float, float] | None:
     if disparity is None:
         return None
-    if np.isscalar(disparity):
+    if isinstance(disparity, (int, float, np.integer, np.floating)):
         d = float(disparity)
         return d, d
     values = [float(v) for v in disparity]
@@ -112,11 +113,11 @@ def reconstruct_with_info(
     rate: int,
     *,
     disparity: DisparityArg = None,
-    backend: Optional[str] = None,
+    backend: str | None = None,
     device: Any = None,
     method: str = "dore",
     quality: str = DEFAULT_QUALITY,
-    iterations: Optional[int] = None,
+    iterations: int | None = None,
     precision: str = "float32",
     progress: bool = False,
     lambda_max: float = 2.0,
@@ -126,16 +127,16 @@ def reconstruct_with_info(
     init: str = "interp",
     shear: str = "cubic",
     fft_size: str = "smooth",
-    scales: Optional[int] = None,
-    dense_step: Optional[int] = None,
-    min_height: Optional[int] = None,
-    rows_per_block: Optional[int] = None,
+    scales: int | None = None,
+    dense_step: int | None = None,
+    min_height: int | None = None,
+    rows_per_block: int | None = None,
     memory_budget: float = 512e6,
     dual: str = "stabilised",
     luma_only: bool = False,
-    guide: Optional[str] = None,
-    disparity_maps: Optional[np.ndarray] = None,
-    guide_options: Optional[Any] = None,
+    guide: str | None = None,
+    disparity_maps: np.ndarray | None = None,
+    guide_options: Any | None = None,
 ) -> Reconstruction:
     """Like :func:`reconstruct` but also returns the plan, disparity, device and timing."""
     start = time.perf_counter()
@@ -306,11 +307,11 @@ def reconstruct(
     rate: int,
     *,
     disparity: DisparityArg = None,
-    backend: Optional[str] = None,
+    backend: str | None = None,
     device: Any = None,
     method: str = "dore",
     quality: str = DEFAULT_QUALITY,
-    iterations: Optional[int] = None,
+    iterations: int | None = None,
     precision: str = "float32",
     progress: bool = False,
     **options: Any,

@@ -11,8 +11,8 @@ import json
 import os
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Optional, Sequence
 
 import numpy as np
 
@@ -35,7 +35,7 @@ def _positive_int(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
     return value
@@ -45,7 +45,7 @@ def _finite_float(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
     if not np.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
     return value
@@ -64,25 +64,31 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--lambda-max", type=_finite_float, default=2.0, help="first threshold level (default 2)")
     g.add_argument("--lambda-min", type=_finite_float, default=0.02, help="last threshold level (default 0.02)")
     g.add_argument("--schedule", choices=["linear", "exponential"], default="linear")
-    g.add_argument("--tolerance", type=_finite_float, default=0.0, help="stop early when the relative change is below this")
+    g.add_argument("--tolerance", type=_finite_float, default=0.0,
+                   help="stop early when the relative change is below this")
     g.add_argument("--init", choices=["interp", "lowpass"], default="interp",
                    help="first estimate: interpolation along the sheared EPI (default) or Gao's low-pass")
-    g.add_argument("--shear", choices=["cubic", "linear", "nearest"], default="cubic", help="pre/post-shear interpolation")
+    g.add_argument("--shear", choices=["cubic", "linear", "nearest"], default="cubic",
+                   help="pre/post-shear interpolation")
     g.add_argument("--fft-size", choices=["smooth", "pow2"], default="smooth", help="EPI padding: 2^a3^b5^c or 2^a")
     g.add_argument("--scales", type=_positive_int, help="frame scales J (default: the smallest the disparity needs)")
-    g.add_argument("--backend", choices=["opencl", "numpy"], help="solver backend (default: opencl when a device exists)")
+    g.add_argument("--backend", choices=["opencl", "numpy"],
+                   help="solver backend (default: opencl when a device exists)")
     g.add_argument("--device", help="OpenCL device: index pair like 0:1 or part of its name (see 'lfcl devices')")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="lfcl", description="Densely sampled light fields from a few views (shearlet EPI inpainting).")
+    parser = argparse.ArgumentParser(
+        prog="lfcl", description="Densely sampled light fields from a few views (shearlet EPI inpainting).")
     parser.add_argument("--version", action="version", version=f"lfcl {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("reconstruct", help="synthesise the views between captured ones")
     r.add_argument("input", help="folder with one row of rectified views (left camera first)")
-    r.add_argument("-o", "--output", required=True, help="output folder (created; must be empty or an earlier lfcl output)")
-    r.add_argument("--rate", type=_positive_int, required=True, help="output views per input gap (R - 1 new views per gap)")
+    r.add_argument("-o", "--output", required=True,
+                   help="output folder (created; must be empty or an earlier lfcl output)")
+    r.add_argument("--rate", type=_positive_int, required=True,
+                   help="output views per input gap (R - 1 new views per gap)")
     r.add_argument("--disparity", nargs=2, type=_finite_float, metavar=("DMIN", "DMAX"),
                    help="disparity range in px between consecutive input views; positive = content moves toward "
                    "smaller x as the view index grows (HCI sign). Estimated when omitted")
@@ -108,7 +114,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from .epi import DisparityRangeError
     from .io import InputError
@@ -150,14 +156,14 @@ def _check_output_folder(out: Path, input_dir: Path) -> None:
             )
 
 
-def _parse_rows(text: Optional[str], height: int) -> slice:
+def _parse_rows(text: str | None, height: int) -> slice:
     if not text:
         return slice(0, height)
     try:
         a, b = text.split(":")
         y0, y1 = int(a or 0), int(b or height)
     except ValueError:
-        raise UserError(f"--rows {text!r}: expected Y0:Y1, e.g. 200:216")
+        raise UserError(f"--rows {text!r}: expected Y0:Y1, e.g. 200:216") from None
     if not 0 <= y0 < y1 <= height:
         raise UserError(f"--rows {text!r}: outside the image rows 0..{height}")
     return slice(y0, y1)
@@ -170,7 +176,7 @@ def cmd_reconstruct(args) -> int:
     in_dir, out_dir = Path(args.input), Path(args.output)
     folder = read_folder(in_dir, every=args.every)
     _check_output_folder(out_dir, in_dir)
-    views = folder.views
+    views = folder.loaded()
     rows = _parse_rows(args.rows, views.shape[1])
     views = views[:, rows]
     disparity, source = args.disparity, "given (--disparity)"
@@ -182,7 +188,8 @@ def cmd_reconstruct(args) -> int:
     progress = not args.quiet and sys.stderr.isatty()
     result = reconstruct_with_info(
         views, args.rate, disparity=disparity, backend=args.backend, device=args.device, method=args.method,
-        quality=args.quality, iterations=args.iterations, precision=args.precision, progress=progress, lambda_max=args.lambda_max,
+        quality=args.quality, iterations=args.iterations, precision=args.precision, progress=progress,
+        lambda_max=args.lambda_max,
         lambda_min=args.lambda_min, schedule=args.schedule, tolerance=args.tolerance, init=args.init, shear=args.shear,
         fft_size=args.fft_size, scales=args.scales, luma_only=args.luma_only,
     )
@@ -191,7 +198,8 @@ def cmd_reconstruct(args) -> int:
     plan = result.plan
     print(
         f"lfcl: disparity {result.disparity[0]:+.2f} .. {result.disparity[1]:+.2f} px between input views ({source}); "
-        f"frame J={plan.scales} (K={result.details.get('frame_channels', '-')}, {plan.kernel_size}x{plan.kernel_size}), "
+        f"frame J={plan.scales} (K={result.details.get('frame_channels', '-')}, "
+        f"{plan.kernel_size}x{plan.kernel_size}), "
         f"{plan.dense_step} dense rows per gap, EPI {plan.epi_height}x{plan.epi_width}; "
         f"{result.options.iterations} {result.options.method.upper()} iterations"
         f"{f' (quality {result.quality})' if result.quality else ''}",
@@ -205,7 +213,8 @@ def cmd_reconstruct(args) -> int:
     records = []
     from tqdm import tqdm
 
-    for k, name in enumerate(tqdm(names, desc="writing", unit="view", file=sys.stderr, disable=not progress, leave=False)):
+    bar = tqdm(names, desc="writing", unit="view", file=sys.stderr, disable=not progress, leave=False)
+    for k, name in enumerate(bar):
         write_image(out_dir / name, result.views[k])
         captured = k % args.rate == 0
         rec = {"file": name, "position": k / args.rate, "captured": captured}
@@ -257,7 +266,7 @@ def evaluate_folder(out_dir: Path, truth_dir: Path, border: int = 0) -> dict:
     try:
         manifest = json.loads(mpath.read_text())
     except json.JSONDecodeError as exc:
-        raise UserError(f"{mpath}: not valid JSON ({exc})")
+        raise UserError(f"{mpath}: not valid JSON ({exc})") from None
     truth = read_folder(truth_dir, load=False)
     every = int(manifest.get("every", 1))
     y0, y1 = manifest.get("rows", [0, None])
@@ -274,7 +283,8 @@ def evaluate_folder(out_dir: Path, truth_dir: Path, border: int = 0) -> dict:
         est = read_image(out_dir / rec["file"])
         gt = read_image(truth.files[index])[y0:y1]
         if est.shape != gt.shape:
-            raise InputError(f"{rec['file']}: size {est.shape} differs from ground truth {truth.files[index].name} {gt.shape}")
+            raise InputError(
+                f"{rec['file']}: size {est.shape} differs from ground truth {truth.files[index].name} {gt.shape}")
         peak = peak_value(gt.dtype)
         views.append({"file": rec["file"], "truth": truth.files[index].name, "position": rec["position"],
                       "psnr": psnr(est, gt, peak, border), "ssim": ssim(est, gt, peak, border),
@@ -283,7 +293,8 @@ def evaluate_folder(out_dir: Path, truth_dir: Path, border: int = 0) -> dict:
         raise UserError(f"{out_dir}: no synthesised view has ground truth in {truth_dir} (was --every used?)")
     p = [v["psnr"] for v in views]
     return {"views": views, "psnr_mean": float(np.mean(p)), "psnr_min": float(np.min(p)),
-            "ssim_mean": float(np.mean([v["ssim"] for v in views])), "mae_mean": float(np.mean([v["mae"] for v in views])),
+            "ssim_mean": float(np.mean([v["ssim"] for v in views])),
+            "mae_mean": float(np.mean([v["mae"] for v in views])),
             "peak": peak, "channels": "all colour channels", "border": border}
 
 
@@ -326,9 +337,11 @@ def cmd_demo(args) -> int:
     positions = np.arange((n_inputs - 1) * rate + 1) / rate
     for k, p in enumerate(positions):
         write_image(full / f"{k + 1:04d}.png", np.rint(scene.render(p) * 255).astype(np.uint8))
-    print(f"lfcl demo: wrote {len(positions)} synthetic views to {full} (layers at 0, 2, 4 px between the input views)", file=sys.stderr)
+    print(f"lfcl demo: wrote {len(positions)} synthetic views to {full} "
+          "(layers at 0, 2, 4 px between the input views)", file=sys.stderr)
     # the scene's disparity range is known exactly: 0 .. 4 px between input views
-    argv = ["reconstruct", str(full), "-o", str(out), "--rate", str(rate), "--every", str(rate), "--disparity", "0", "4"]
+    argv = ["reconstruct", str(full), "-o", str(out), "--rate", str(rate), "--every", str(rate),
+            "--disparity", "0", "4"]
     if args.backend:
         argv += ["--backend", args.backend]
     if args.device:
@@ -339,10 +352,10 @@ def cmd_demo(args) -> int:
         return status
     report = evaluate_folder(out, full)
     from .baselines import blend
-    from .metrics import psnr
     from .io import read_folder
+    from .metrics import psnr
 
-    truth = read_folder(full).views
+    truth = read_folder(full).loaded()
     blended = blend(truth[::rate], rate)
     left = [k for k in range(len(truth)) if k % rate]
     blend_psnr = float(np.mean([psnr(blended[k], truth[k]) for k in left]))

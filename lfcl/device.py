@@ -10,7 +10,7 @@ built for one stay valid.
 from __future__ import annotations
 
 import os
-from typing import Any, Optional
+from typing import Any
 
 __all__ = ["get_queue", "list_devices", "NoOpenCLError", "device_label", "has_fp64"]
 
@@ -58,7 +58,7 @@ def _all_devices():
     return out
 
 
-def _select(spec: Optional[str]):
+def _select(spec: str | None):
     cl = _cl()
     devices = _all_devices()
     if not devices:
@@ -98,7 +98,8 @@ def get_queue(device: Any = None):
         spec = device if device is not None else os.environ.get("PYOPENCL_CTX") or None
         dev = _select(spec)
     else:
-        raise TypeError(f"device must be None, a str, cl.Device, cl.Context or cl.CommandQueue, got {type(device).__name__}")
+        raise TypeError("device must be None, a str, cl.Device, cl.Context or cl.CommandQueue, "
+                        f"got {type(device).__name__}")
     key = ("dev", dev.int_ptr)
     if key not in _QUEUES:
         ctx = cl.Context([dev])

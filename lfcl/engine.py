@@ -19,7 +19,7 @@ returns to the host until the batch is done.  Filter spectra are uploaded once p
 from __future__ import annotations
 
 import weakref
-from typing import Any, Optional
+from typing import Any
 
 import numpy as np
 
@@ -80,7 +80,7 @@ class DeviceFilters:
         return self.rec, k * self.plane
 
 
-_FILTERS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_FILTERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def device_filters(context, spectra: FrameSpectra, dtype) -> DeviceFilters:
@@ -129,12 +129,12 @@ def bytes_per_epi(shape, dtype, guided: bool = False) -> int:
 
 
 def solve_on_device(queue, data: np.ndarray, row_mask: np.ndarray, known_rows: np.ndarray,
-                    spectra: FrameSpectra, options: SolverOptions = SolverOptions(), *,
-                    precision: str = "float32", batch: Optional[int] = None, callback=None,
+                    spectra: FrameSpectra, options: SolverOptions | None = None, *,
+                    precision: str = "float32", batch: int | None = None, callback=None,
                     guide=None) -> np.ndarray:
     """Inpaint EPIs (B, H, W) with a per-row mask on an OpenCL queue; returns (B, H, W).
     ``guide=(values, weights)`` as in :func:`lfcl.reference.solve`."""
-    engine = _Engine(queue, spectra, options, precision, row_mask, known_rows)
+    engine = _Engine(queue, spectra, options or SolverOptions(), precision, row_mask, known_rows)
     return engine.solve(np.asarray(data), batch=batch, callback=callback, guide=guide)
 
 
@@ -170,7 +170,7 @@ class _Engine:
         self.known = int(known.size)
         self.levels = threshold_levels(options)
         self.alpha = self.real.type(options.relaxation)
-        self._workspace: Optional[_Workspace] = None
+        self._workspace: _Workspace | None = None
 
     def _pointwise(self, name: str, guided: bool):
         """data_step / dore_update; the guided variant weighs the data step per pixel."""
@@ -195,7 +195,7 @@ class _Engine:
             self._workspace = ws
         return self._workspace
 
-    def solve(self, data: np.ndarray, batch: Optional[int] = None, callback=None, guide=None) -> np.ndarray:
+    def solve(self, data: np.ndarray, batch: int | None = None, callback=None, guide=None) -> np.ndarray:
         if data.ndim == 2:
             data = data[None]
             guide = None if guide is None else tuple(np.asarray(a)[None] for a in guide)
@@ -309,7 +309,7 @@ class OpenCLSolver:
         self.precision = precision
         if precision == "float64" and not has_fp64(self.queue.device):
             raise ValueError(f"device {self.queue.device.name.strip()} has no float64 support; use float32")
-        self._engine: Optional[_Engine] = None
+        self._engine: _Engine | None = None
         self._build_seconds = 0.0
 
     def _engine_for(self, spectra: FrameSpectra) -> _Engine:

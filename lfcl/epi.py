@@ -16,7 +16,7 @@ is zero-padded in t (unknown rows) and edge-replicated in x to sizes of the form
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, asdict
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -232,9 +232,9 @@ def _cubic_weights(t: np.ndarray) -> list[np.ndarray]:
     ]
 
 
-def _lanczos_weights(t: np.ndarray, a: int) -> tuple[range, list[np.ndarray]]:
+def _lanczos_weights(t: np.ndarray, a: int) -> tuple[tuple[int, ...], list[np.ndarray]]:
     """Lanczos-a (windowed sinc) weights for taps -a + 1 .. a from the floor, normalised to sum 1."""
-    taps = range(-a + 1, a + 1)
+    taps = tuple(range(-a + 1, a + 1))
     weights = [np.sinc(t - k) * np.sinc((t - k) / a) for k in taps]
     total = sum(weights)
     return taps, [w / total for w in weights]
@@ -267,9 +267,7 @@ def sample_rows(rows: np.ndarray, positions: np.ndarray, method: str = "cubic") 
         taps, weights = (-1, 0, 1, 2), _cubic_weights(frac)
     else:
         raise ValueError(f"unknown interpolation {method!r}")
-    out = None
-    for tap, weight in zip(taps, weights):
-        idx = np.clip(base + tap, 0, w_in - 1)
-        term = rows[..., row_idx, idx] * weight
-        out = term if out is None else out + term
+    out = rows[..., row_idx, np.clip(base + taps[0], 0, w_in - 1)] * weights[0]
+    for tap, weight in zip(taps[1:], weights[1:]):
+        out += rows[..., row_idx, np.clip(base + tap, 0, w_in - 1)] * weight
     return out

@@ -23,8 +23,8 @@ cached.  The public helpers mirror NumPy on pyopencl arrays (interleaved complex
 from __future__ import annotations
 
 import weakref
+from collections.abc import Sequence
 from importlib import resources
-from typing import Optional, Sequence
 
 import numpy as np
 
@@ -84,8 +84,8 @@ def kernel_source(name: str) -> str:
     return "\n".join(lines)
 
 
-_PROGRAMS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-_KERNEL_OBJECTS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_PROGRAMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_KERNEL_OBJECTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def real_dtype(dtype) -> np.dtype:
@@ -126,7 +126,7 @@ def get_kernel(context, name: str, dtype, kernel: str, defines: tuple = ()):
     return per_ctx[key]
 
 
-def _local_columns(c: int, limit: int = 256) -> Optional[int]:
+def _local_columns(c: int, limit: int = 256) -> int | None:
     """Largest divisor of c not above limit (work-group width along the contiguous axis).
 
     256 rather than 64: on PoCL, 256x640 transforms ran 30 % faster, other sizes alike."""
@@ -163,7 +163,7 @@ class AxisFFT:
         self._dummy = cl.Buffer(context, cl.mem_flags.READ_ONLY, 16)
 
     def run(self, queue, src, a, b, batch: int, columns: int, inverse: bool = False, *,
-            tau: Optional[float] = None, load_filter=None, final=None, store_filter=None,
+            tau: float | None = None, load_filter=None, final=None, store_filter=None,
             accumulate: bool = False):
         """Transform src through a and b (ping-pong; b may be src); returns the result buffer.
 
@@ -172,8 +172,8 @@ class AxisFFT:
         ``store_filter=(buf, offset)`` and stored, or added when ``accumulate``.  Each
         combination is its own compiled kernel (``fft_r{R}_{dir}_{load}_{store}``).
         """
-        local = _local_columns(columns, min(256, queue.device.max_work_group_size))
-        local = (local, 1, 1) if local else None
+        width = _local_columns(columns, min(256, queue.device.max_work_group_size))
+        local = (width, 1, 1) if width else None
         real = self.real.type
         cur_in, targets = src, (a, b)
         last = len(self.passes) - 1
@@ -200,14 +200,14 @@ class AxisFFT:
         return cur_in
 
 
-def _per_context(cache: "weakref.WeakKeyDictionary", context, key, make):
+def _per_context(cache: weakref.WeakKeyDictionary, context, key, make):
     per_ctx = cache.setdefault(context, {})
     if key not in per_ctx:
         per_ctx[key] = make()
     return per_ctx[key]
 
 
-_AXIS_PLANS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_AXIS_PLANS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def axis_plan(context, n: int, dtype) -> AxisFFT:
@@ -236,7 +236,7 @@ class FusedAxisFFT:
         self._defines = (f"N={self.n}", f"TC={self.tc}", f"G={self.g}", f"NG={self.n // self.g}",
                          f"FINAL={bufs[len(stages) % 2]}")
         self._stages = " ".join(stages)
-        self._kernels = {}
+        self._kernels: dict[tuple, object] = {}
 
     def _kernel(self, inverse, lmode, smode, transpose_out):
         key = (inverse, lmode, smode, transpose_out)
@@ -263,7 +263,7 @@ class FusedAxisFFT:
         return dst
 
 
-def fused_tile(device, n: int, itemsize: int) -> Optional[int]:
+def fused_tile(device, n: int, itemsize: int) -> int | None:
     """Columns per work-group for a fused length-n FFT on this device, or None (use passes).
 
     Measured on PoCL's CPU device, the fused kernel is 2-5x slower than the Stockham
@@ -276,7 +276,8 @@ def fused_tile(device, n: int, itemsize: int) -> Optional[int]:
     is_cpu = bool(device.type & cl.device_type.CPU)
     tc = 16 if is_cpu else 8
     while tc >= 1:
-        if 4 * n * tc * itemsize <= device.local_mem_size - (0 if is_cpu else 1024) and tc * g <= device.max_work_group_size:
+        fits = 4 * n * tc * itemsize <= device.local_mem_size - (0 if is_cpu else 1024)
+        if fits and tc * g <= device.max_work_group_size:
             return tc
         tc //= 2
     return None
@@ -287,10 +288,10 @@ def prefers_fused(device) -> bool:
     return not bool(device.type & _cl().device_type.CPU)
 
 
-_FUSED_PLANS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_FUSED_PLANS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def fused_plan(context, n: int, dtype) -> Optional[FusedAxisFFT]:
+def fused_plan(context, n: int, dtype) -> FusedAxisFFT | None:
     """Cached :class:`FusedAxisFFT` for the context's device, or None where no tile fits."""
 
     def make():
@@ -334,7 +335,7 @@ class PairFFT2D:
     1 / (H W) into their filters).  Filters are real planes (W, H) in the spectrum layout.
     """
 
-    def __init__(self, context, shape: Sequence[int], dtype, fused: Optional[bool] = None):
+    def __init__(self, context, shape: Sequence[int], dtype, fused: bool | None = None):
         self.context = context
         self.h, self.w = int(shape[0]), int(shape[1])
         self.real = real_dtype(dtype)
@@ -342,7 +343,8 @@ class PairFFT2D:
         self.along_x = axis_plan(context, self.w, dtype)
         # one kernel per axis where a tile of columns fits the device's local memory; by
         # default only on GPUs (see fused_tile), fused=True forces it (tests), False never
-        self.fused_t = self.fused_x = None
+        self.fused_t: FusedAxisFFT | None = None
+        self.fused_x: FusedAxisFFT | None = None
         if fused is None:
             fused = None if prefers_fused(context.devices[0]) else False
         if fused is not False:
@@ -358,7 +360,7 @@ class PairFFT2D:
 
     def forward(self, queue, x, work, pairs: int, *, out=None, tau=None, store_filter=None, accumulate=False):
         """x (clobbered) -> spectrum in ``out`` (or in x / work: the buffer is returned)."""
-        if self.fused:
+        if self.fused_t is not None and self.fused_x is not None:
             self.fused_t.run(queue, x, work, pairs, self.w, tau=tau, transpose_out=True)
             return self.fused_x.run(queue, work, out if out is not None else x, pairs, self.h,
                                     store_filter=store_filter, accumulate=accumulate)
@@ -370,7 +372,7 @@ class PairFFT2D:
 
     def inverse(self, queue, spectrum, work_a, work_b, pairs: int, *, load_filter=None):
         """Spectrum (kept) -> planes in work_a or work_b (returned)."""
-        if self.fused:
+        if self.fused_t is not None and self.fused_x is not None:
             self.fused_x.run(queue, spectrum, work_a, pairs, self.h, inverse=True, load_filter=load_filter,
                              transpose_out=True)
             return self.fused_t.run(queue, work_a, work_b, pairs, self.w, inverse=True)
@@ -380,10 +382,10 @@ class PairFFT2D:
         return self.along_t.run(queue, other, r1, other, pairs, self.w, inverse=True)
 
 
-_PAIR_PLANS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+_PAIR_PLANS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def pair_plan(context, shape, dtype, fused: Optional[bool] = None) -> PairFFT2D:
+def pair_plan(context, shape, dtype, fused: bool | None = None) -> PairFFT2D:
     """Cached :class:`PairFFT2D` per (context, shape, precision, kernel choice)."""
     key = (int(shape[0]), int(shape[1]), real_dtype(dtype).str, fused)
     return _per_context(_PAIR_PLANS, context, key, lambda: PairFFT2D(context, shape, dtype, fused))
@@ -491,7 +493,8 @@ def irfft2(spectrum, shape: Sequence[int]):
     padded = cla.zeros(queue, (2 * pairs, h, wr), cdt)
     _cl().enqueue_copy(queue, padded.data, s.data, byte_count=s.nbytes)
     z = cla.empty(queue, (2 * pairs, h, w), real)
-    get_kernel(ctx, "fft.cl", real, "pair_join")(queue, (w, h, pairs), None, padded.data, z.data, np.int32(h), np.int32(w))
+    get_kernel(ctx, "fft.cl", real, "pair_join")(queue, (w, h, pairs), None, padded.data, z.data, np.int32(h),
+                                                 np.int32(w))
     a = cla.empty_like(z)
     b = cla.empty_like(z)
     res = pair_plan(ctx, (h, w), real).inverse(queue, z.data, a.data, b.data, pairs)

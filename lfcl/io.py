@@ -16,9 +16,9 @@ from __future__ import annotations
 import configparser
 import os
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional, Sequence
 
 import numpy as np
 
@@ -117,7 +117,7 @@ class ViewFolder:
     files: list[Path]
     scheme: str  # "hci", "stanford" or "numbered"
     indices: list[int]
-    views: Optional[np.ndarray] = None  # (n, H, W, C) in the files' dtype
+    views: np.ndarray | None = None  # (n, H, W, C) in the files' dtype
     stanford_coords: list[tuple[float, float]] = field(default_factory=list)
     stanford_row: int = 0
     prefix: str = ""
@@ -128,11 +128,18 @@ class ViewFolder:
     def extension(self) -> str:
         return self.files[0].suffix
 
+    def loaded(self) -> np.ndarray:
+        """The views, read by ``read_folder(..., load=True)``."""
+        if self.views is None:
+            raise ValueError(f"{self.path}: views not loaded (read_folder(..., load=True))")
+        return self.views
+
 
 def _classify(files: Sequence[Path]):
     stems = [f.stem for f in files]
-    if all(_STANFORD.match(s) for s in stems):
-        groups = [_STANFORD.match(s).groups() for s in stems]
+    stanford = [_STANFORD.match(s) for s in stems]
+    if all(m is not None for m in stanford):
+        groups = [m.groups() for m in stanford if m is not None]
         rows = sorted({int(g[0]) for g in groups})
         if len(rows) > 1:
             raise InputError(
@@ -140,8 +147,9 @@ def _classify(files: Sequence[Path]):
                 " lfcl reconstructs one row at a time: put one row's files in a folder"
             )
         return "stanford", [int(g[1]) for g in groups], groups
-    matches = [_LAST_NUMBER.match(s) for s in stems]
-    if all(matches):
+    found = [_LAST_NUMBER.match(s) for s in stems]
+    matches = [m for m in found if m is not None]
+    if len(matches) == len(found):
         prefixes = {m.group(1) for m in matches}
         suffixes = {m.group(3) for m in matches}
         if len(prefixes) == 1 and len(suffixes) == 1:
@@ -196,7 +204,7 @@ def read_folder(path: str | os.PathLike, *, every: int = 1, load: bool = True) -
 
 
 def _load_views(files: Sequence[Path]) -> np.ndarray:
-    images = []
+    images: list[np.ndarray] = []
     for f in files:
         img = read_image(f)
         if images:
@@ -215,7 +223,7 @@ def _load_views(files: Sequence[Path]) -> np.ndarray:
     return np.stack(images)
 
 
-def hci_disparity_range(folder: str | os.PathLike) -> Optional[tuple[float, float]]:
+def hci_disparity_range(folder: str | os.PathLike) -> tuple[float, float] | None:
     """(disp_min, disp_max) from an HCI ``parameters.cfg`` in the folder, if there is one."""
     cfg_path = Path(folder) / "parameters.cfg"
     if not cfg_path.is_file():

@@ -2,7 +2,8 @@
 
 PSNR follows the ICME 2018 DSLF challenge: per view, over all colour channels, with peak
 255 for 8-bit data, 65535 for 16-bit and 1.0 for float.  SSIM is Wang et al. (2004) with an
-11 x 11 Gaussian window (sigma 1.5; narrower on bands under 11 rows), computed per channel on the grey range of the peak and
+11 x 11 Gaussian window (sigma 1.5; narrower on bands under 11 rows), computed per channel on the grey range of the
+peak and
 averaged.
 """
 

@@ -17,7 +17,7 @@ is the numerical reference the OpenCL engine is tested against, so it stays plai
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Callable
 
 import numpy as np
 
@@ -39,7 +39,7 @@ class SolverOptions:
     lambda_max: float = 2.0
     lambda_min: float = 0.02
     schedule: str = "linear"
-    alpha: Optional[float] = None  # relaxation of the data step; None: 2 (DORE) or 1 (IHT)
+    alpha: float | None = None  # relaxation of the data step; None: 2 (DORE) or 1 (IHT)
     tolerance: float = 0.0  # stop early when the relative change of f stays below this (0: never), see StopRule
     init: str = "interp"  # first estimate: "interp" (along t) or "lowpass" (Gao's)
 
@@ -179,9 +179,9 @@ def solve(
     options: SolverOptions = SolverOptions(),
     *,
     precision: str = "float32",
-    callback: Optional[Callable[[int, np.ndarray], None]] = None,
+    callback: Callable[[int, np.ndarray], None] | None = None,
     fft=None,
-    guide: Optional[tuple[np.ndarray, np.ndarray]] = None,
+    guide: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
     """Inpaint a batch of EPIs.
 

@@ -230,13 +230,11 @@ def _build_frequency_system(scales: int):
     h = MAXFLAT_QMF
     g = -((-1.0) ** np.arange(1, len(h) + 1)) * h
 
-    qmf_low = [None] * scales
-    qmf_high = [None] * scales
-    qmf_low[-1] = h
-    qmf_high[-1] = g
-    for j in range(scales - 2, -1, -1):
-        qmf_low[j] = _upsample_qmf(qmf_low[j + 1], h)
-        qmf_high[j] = _upsample_qmf(qmf_high[j + 1], h)
+    # QMF levels, finest last: each coarser level is the next finer one upsampled (upsample.m)
+    qmf_low, qmf_high = [h], [g]
+    for _ in range(scales - 1):
+        qmf_low.insert(0, _upsample_qmf(qmf_low[0], h))
+        qmf_high.insert(0, _upsample_qmf(qmf_high[0], h))
 
     bandpass = np.zeros((rows, cols, scales), dtype=complex)
     for j in range(scales):
@@ -331,7 +329,7 @@ def _load_or_build(name: str, builder):
     return arrays
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def build_frame(scales: int) -> Frame:
     """Build (or load from the disk cache) the J-scale EPI shearlet frame, J = 1..6."""
     if not isinstance(scales, (int, np.integer)) or not 1 <= scales <= MAX_SCALES:

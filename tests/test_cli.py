@@ -45,7 +45,8 @@ def test_user_errors_are_one_line_without_traceback(full_row, tmp_path, capsys):
         (["reconstruct", str(tmp_path / "nope"), "-o", str(tmp_path / "o"), "--rate", "2"], "no such folder"),
         (["reconstruct", str(full_row), "-o", str(tmp_path / "o"), "--rate", "2", "--disparity", "-60", "60",
           "--backend", "numpy"], "at most 6 scales"),
-        (["reconstruct", str(full_row), "-o", str(tmp_path / "o"), "--rate", "2", "--every", "9"], "need at least 2 views"),
+        (["reconstruct", str(full_row), "-o", str(tmp_path / "o"), "--rate", "2", "--every", "9"],
+         "need at least 2 views"),
         (["reconstruct", str(full_row), "-o", str(tmp_path / "o"), "--rate", "2", "--rows", "5:900"], "--rows"),
         (["evaluate", str(tmp_path), str(full_row)], "no manifest.json"),
     ]
@@ -102,7 +103,7 @@ def test_an_interrupted_write_leaves_no_partial_image(tmp_path, monkeypatch):
 def test_the_readme_demo_runs_and_beats_blending(tmp_path, capsys):
     assert main(["demo", str(tmp_path / "demo")]) == 0
     out = capsys.readouterr().out
-    line = [l for l in out.splitlines() if "PSNR mean" in l][0]
+    line = [text for text in out.splitlines() if "PSNR mean" in text][0]
     lfcl_psnr = float(line.split("PSNR mean ")[1].split(" dB")[0])
     blend_psnr = float(line.split("linear blending ")[1].split(" dB")[0])
     assert lfcl_psnr > blend_psnr + 3

@@ -9,15 +9,15 @@ up to ~1e-2); the bulk agrees to 1e-4.  We require max |diff| < 0.03, the 99.9th
 
 import numpy as np
 import pytest
+from conftest import shared_path
+from test_reference import epi_problem  # noqa: F401 (fixture)
 
 import lfcl
-from conftest import shared_path
 from lfcl.engine import solve_on_device
 from lfcl.io import read_folder
 from lfcl.metrics import psnr
 from lfcl.reference import SolverOptions, solve
 from lfcl.synthetic import make_scene
-from test_reference import epi_problem  # noqa: F401 (fixture)
 
 pytest.importorskip("pyopencl")
 
@@ -140,7 +140,8 @@ def test_engine_stop_rule_matches_the_reference(cl_queue, epi_problem):  # noqa:
     options = SolverOptions(iterations=10, tolerance=0.5)
     zero = np.zeros_like(data[:2])
     count = []
-    solve_on_device(cl_queue, zero, mask[:, 0], plan.known_rows, spectra, options, callback=lambda i, f: count.append(i))
+    solve_on_device(cl_queue, zero, mask[:, 0], plan.known_rows, spectra, options,
+                    callback=lambda i, f: count.append(i))
     assert len(count) == 5 + StopRule.patience  # not at once (a zero EPI never changes), not before half
     ref, dev = [], []
     opts = SolverOptions(iterations=200, tolerance=0.05)

@@ -23,7 +23,8 @@ def test_smooth_size_is_the_smallest_2_3_5_number():
 
 @pytest.mark.parametrize(
     "rate,dmin,dmax,step,scales",
-    [(2, -3.1, 1.06, 6, 3), (2, 0.0, 0.0, 2, 1), (4, -1.0, 1.0, 4, 2), (2, -7.2, 7.0, 16, 4), (3, 0.0, 5.0, 6, 3), (8, -2, 2, 8, 3)],
+    [(2, -3.1, 1.06, 6, 3), (2, 0.0, 0.0, 2, 1), (4, -1.0, 1.0, 4, 2), (2, -7.2, 7.0, 16, 4), (3, 0.0, 5.0, 6, 3),
+     (8, -2, 2, 8, 3)],
 )
 def test_plan_chooses_the_smallest_dense_step_and_frame(rate, dmin, dmax, step, scales):
     plan = plan_epis(5, 100, rate, dmin, dmax)

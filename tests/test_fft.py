@@ -82,7 +82,8 @@ def test_factorize_prefers_radix_8_merges_12_and_15_and_rejects_other_primes():
 
 
 @pytest.mark.parametrize("fused", [False, True], ids=["passes", "fused"])
-@pytest.mark.parametrize("shape", [(4, 24, 40), (2, 90, 60), (2, 64, 125), (2, 1, 8)], ids=lambda s: "x".join(map(str, s)))
+@pytest.mark.parametrize("shape", [(4, 24, 40), (2, 90, 60), (2, 64, 125), (2, 1, 8)],
+                         ids=lambda s: "x".join(map(str, s)))
 def test_both_kernel_paths_of_the_pair_transform(cl_queue, dtype, shape, fused):
     """The multi-pass (CPU default) and the fused local-memory path (GPU default), with fusions."""
     pyopencl = pytest.importorskip("pyopencl")

@@ -4,7 +4,8 @@ import pytest
 from lfcl.io import InputError, hci_disparity_range, output_names, read_folder, read_image, write_image
 
 
-@pytest.mark.parametrize("ext,dtype", [(".png", np.uint8), (".png", np.uint16), (".exr", np.float32), (".exr", np.float16), (".tif", np.uint16)])
+@pytest.mark.parametrize("ext,dtype", [(".png", np.uint8), (".png", np.uint16), (".exr", np.float32),
+                                       (".exr", np.float16), (".tif", np.uint16)])
 def test_images_round_trip_in_their_bit_depth(tmp_path, ext, dtype):
     rng = np.random.default_rng(0)
     if np.dtype(dtype).kind == "u":

@@ -17,7 +17,8 @@ def test_presets_order_and_ratio():
         assert fast < balanced < best
         assert best >= 5 * fast  # the "fast at least 5x faster than best", in iterations
     # more scales, more iterations (the frame's finer shears take longer to fill in)
-    assert preset_iterations("best", "dore", 4) > preset_iterations("best", "dore", 3) > preset_iterations("best", "dore", 2)
+    best = [preset_iterations("best", "dore", j) for j in (2, 3, 4)]
+    assert best[2] > best[1] > best[0]
     assert preset_iterations("balanced", "iht", 3) == 3 * preset_iterations("balanced", "dore", 3)
 
 

@@ -2,9 +2,9 @@
 
 import numpy as np
 import pytest
+from conftest import shared_path
 
 import lfcl
-from conftest import shared_path
 from lfcl.baselines import blend
 from lfcl.disparity import estimate_disparity
 from lfcl.io import hci_disparity_range, read_folder

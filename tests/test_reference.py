@@ -22,7 +22,8 @@ def epi_problem():
     mask = plan.mask()
     data = truth * mask
     spectra = frame_spectra(plan.scales, (plan.epi_height, plan.epi_width))
-    sl = (slice(None), slice(plan.top, plan.top + plan.dense_rows), slice(plan.epi_width // 2 - 40, plan.epi_width // 2 + 40))
+    centre = plan.epi_width // 2
+    sl = (slice(None), slice(plan.top, plan.top + plan.dense_rows), slice(centre - 40, centre + 40))
     return data, mask, spectra, truth, plan, sl
 
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-
 from conftest import shared_path
+
 from lfcl.shearlets import build_frame, frame_spectra, kernel_size
 
 
