@@ -39,6 +39,7 @@ from quality import score  # noqa: E402
 import lfcl  # noqa: E402
 from lfcl.baselines import blend, dibr  # noqa: E402
 from lfcl.disparity import disparity_maps, estimate_disparity, propagate_disparity  # noqa: E402
+from lfcl.guide import GuideOptions  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder, read_image  # noqa: E402
 from lfcl.synthetic import make_scene  # noqa: E402
 
@@ -49,7 +50,20 @@ ALL_CASES = ("synthetic:2,synthetic:4,lytro_2067_row05:2,lytro_2067_row05:4,hci_
              "hci_tower_row4:4,stanford_amethyst_row00:8")  # cheapest first: partial runs still cover many
 PRESET_POINTS = ["fast", "balanced", "best", "balanced luma-only", "best stop 1e-2"]
 
+# the guided solve (lfcl.guide): DIBR render as start and soft data, Lanczos-6 shears; the
+# bench passes lfcl the same per-view maps as the DIBR baseline ("maps": which ones)
+_GUIDE = dict(shear="lanczos6", lambda_max=0.5, guide="dibr",
+              guide_options=GuideOptions(sigma=0.005, adaptive=4.0, keep=1.0), maps="estimated")
+
 POINTS = {
+    "today balanced": dict(quality="balanced", shear="cubic"),
+    "guided 5": dict(_GUIDE, iterations=5),
+    "guided 10": dict(_GUIDE, iterations=10),
+    "guided 20": dict(_GUIDE, iterations=20),
+    "guided 40": dict(_GUIDE, iterations=40),
+    "guided 20 GT maps": dict(_GUIDE, iterations=20, maps="ground truth"),
+    "guided 20 tight": dict(_GUIDE, iterations=20, frame="tight", frame_density=1.0),
+    "guided 20 no keep": dict(_GUIDE, iterations=20, guide_options=GuideOptions(sigma=0.005, adaptive=4.0)),
     "fast": dict(quality="fast"),
     "balanced": dict(quality="balanced"),
     "best": dict(quality="best"),
@@ -143,6 +157,12 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
     epi = None
     for name in names:
         opts = POINTS[name]
+        if isinstance(opts, dict) and "maps" in opts:
+            opts = dict(opts)
+            which = opts.pop("maps")
+            if which not in maps:
+                continue  # no ground truth for this scene
+            opts["disparity_maps"] = maps[which]
         if opts == "scales+1":
             plan = lfcl.reconstruct_with_info(inputs[:, :1], rate, disparity=disparity, iterations=1).plan
             opts = dict(scales=min(6, plan.scales + 1), iterations=30)
@@ -167,7 +187,7 @@ COLOURS = {"linear blending": "C3", "DIBR (estimated disparity)": "C1", "DIBR (g
 def summary_table(rows_out: list[dict]) -> list[str]:
     """One line per case: baselines (PSNR mean / min) and presets (PSNR mean / min, seconds)."""
     base_cols = ["linear blending", "DIBR (estimated disparity)", "DIBR (ground truth disparity)"]
-    preset_cols = [p for p in ("fast", "balanced", "best") if any(r["point"] == p for r in rows_out)]
+    preset_cols = list(dict.fromkeys(r["point"] for r in rows_out if r["device"] != "host"))
     head = ["case", "blend", "DIBR est.", "DIBR GT"] + [f"{p} (dB, s)" for p in preset_cols] + ["best/fast time"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for case in dict.fromkeys(r["case"] for r in rows_out):

@@ -1,5 +1,5 @@
-/* lfcl FFT common definitions: precision, complex helpers and the radix-2/3/4/5/8/12/15
- * butterflies.  Inlined by the host where a kernel file says #include "fft_common.cl".
+/* lfcl FFT helpers: complex arithmetic, the radix-2/3/4/5/8/12/15 butterflies and the load /
+ * store fusions.  Inlined by the host where a kernel file says #include "fft_common.cl".
  *
  * Complex numbers are handled as pairs of scalars (re, im) and stored interleaved in
  * memory: LLVM's loop vectoriser (PoCL's CPU device vectorises ACROSS work-items) cannot
@@ -10,15 +10,10 @@
  * s = -1 forward, +1 inverse.
  */
 
-#ifndef REAL
-#define REAL float
-#endif
+#include "precision.cl"
 
-#if defined(USE_FP64)
-#pragma OPENCL EXTENSION cl_khr_fp64 : enable
-#endif
-
-typedef REAL real_t;
+#define CAT2(a, b) a##b
+#define CAT(a, b) CAT2(a, b)
 
 /* no fabs(): PoCL does not inline it, and the call stops vectorisation across work-items */
 inline real_t hard_threshold(real_t v, real_t tau) { return (v > tau || v < -tau) ? v : (real_t)0; }
@@ -96,6 +91,11 @@ inline real_t hard_threshold(real_t v, real_t tau) { return (v > tau || v < -tau
 
 #define BF5(s) DFT5(v0r, v0i, v1r, v1i, v2r, v2i, v3r, v3i, v4r, v4i, s)
 
+/* The twiddles inside the composite radix-12 and radix-15 butterflies, W_R^e = exp(-2 pi i e / R):
+ * TW<R>_<e>_RE / _IM are generated in float64 by the host (lfcl/programs.py,
+ * composite_twiddle_defines) and put before this file. */
+#define TWIDDLE_COMPOSITE(R, reg, e, s) CMUL_INPLACE(v##reg##r, v##reg##i, (real_t)TW##R##_##e##_RE, (s) * (real_t)TW##R##_##e##_IM)
+
 /* 3- and 5-point DFTs on named registers (BF3 and BF5 above apply them to v0 ...), and the
  * composite radix-12 (4 x 3) and radix-15 (5 x 3) butterflies built from them: x[3 n1 + n2],
  * DFT over n1, twiddles W_R^(n2 k1), DFT over n2; X[k1 + N1 k2] lands in v[3 k1 + k2],
@@ -143,12 +143,12 @@ inline real_t hard_threshold(real_t v, real_t tau) { return (v > tau || v < -tau
         DFT4(v0r, v0i, v3r, v3i, v6r, v6i, v9r, v9i, s);                                                     \
         DFT4(v1r, v1i, v4r, v4i, v7r, v7i, v10r, v10i, s);                                                   \
         DFT4(v2r, v2i, v5r, v5i, v8r, v8i, v11r, v11i, s);                                                   \
-        CMUL_INPLACE(v4r, v4i, (real_t)(0.86602540378443870761), (s) * (real_t)(0.49999999999999994449));    \
-        CMUL_INPLACE(v5r, v5i, (real_t)(0.50000000000000011102), (s) * (real_t)(0.86602540378443859659));    \
-        CMUL_INPLACE(v7r, v7i, (real_t)(0.50000000000000011102), (s) * (real_t)(0.86602540378443859659));    \
-        CMUL_INPLACE(v8r, v8i, (real_t)(-0.49999999999999977796), (s) * (real_t)(0.86602540378443870761));   \
-        CMUL_INPLACE(v10r, v10i, (real_t)(0.00000000000000006123), (s) * (real_t)(1.00000000000000000000));  \
-        CMUL_INPLACE(v11r, v11i, (real_t)(-1.00000000000000000000), (s) * (real_t)(0.00000000000000012246)); \
+        TWIDDLE_COMPOSITE(12, 4, 1, s);\
+        TWIDDLE_COMPOSITE(12, 5, 2, s);\
+        TWIDDLE_COMPOSITE(12, 7, 2, s);\
+        TWIDDLE_COMPOSITE(12, 8, 4, s);\
+        TWIDDLE_COMPOSITE(12, 10, 3, s);\
+        TWIDDLE_COMPOSITE(12, 11, 6, s);\
         DFT3(v0r, v0i, v1r, v1i, v2r, v2i, s);                                                               \
         DFT3(v3r, v3i, v4r, v4i, v5r, v5i, s);                                                               \
         DFT3(v6r, v6i, v7r, v7i, v8r, v8i, s);                                                               \
@@ -194,14 +194,14 @@ inline real_t hard_threshold(real_t v, real_t tau) { return (v > tau || v < -tau
         DFT5(v0r, v0i, v3r, v3i, v6r, v6i, v9r, v9i, v12r, v12i, s);                                          \
         DFT5(v1r, v1i, v4r, v4i, v7r, v7i, v10r, v10i, v13r, v13i, s);                                        \
         DFT5(v2r, v2i, v5r, v5i, v8r, v8i, v11r, v11i, v14r, v14i, s);                                        \
-        CMUL_INPLACE(v4r, v4i, (real_t)(0.91354545764260086660), (s) * (real_t)(0.40673664307580015276));     \
-        CMUL_INPLACE(v5r, v5i, (real_t)(0.66913060635885823757), (s) * (real_t)(0.74314482547739413310));     \
-        CMUL_INPLACE(v7r, v7i, (real_t)(0.66913060635885823757), (s) * (real_t)(0.74314482547739413310));     \
-        CMUL_INPLACE(v8r, v8i, (real_t)(-0.10452846326765333207), (s) * (real_t)(0.99452189536827340088));    \
-        CMUL_INPLACE(v10r, v10i, (real_t)(0.30901699437494745126), (s) * (real_t)(0.95105651629515353118));   \
-        CMUL_INPLACE(v11r, v11i, (real_t)(-0.80901699437494734024), (s) * (real_t)(0.58778525229247324813));  \
-        CMUL_INPLACE(v13r, v13i, (real_t)(-0.10452846326765333207), (s) * (real_t)(0.99452189536827340088));  \
-        CMUL_INPLACE(v14r, v14i, (real_t)(-0.97814760073380568883), (s) * (real_t)(-0.20791169081775906502)); \
+        TWIDDLE_COMPOSITE(15, 4, 1, s);\
+        TWIDDLE_COMPOSITE(15, 5, 2, s);\
+        TWIDDLE_COMPOSITE(15, 7, 2, s);\
+        TWIDDLE_COMPOSITE(15, 8, 4, s);\
+        TWIDDLE_COMPOSITE(15, 10, 3, s);\
+        TWIDDLE_COMPOSITE(15, 11, 6, s);\
+        TWIDDLE_COMPOSITE(15, 13, 4, s);\
+        TWIDDLE_COMPOSITE(15, 14, 8, s);\
         DFT3(v0r, v0i, v1r, v1i, v2r, v2i, s);                                                                \
         DFT3(v3r, v3i, v4r, v4i, v5r, v5i, s);                                                                \
         DFT3(v6r, v6i, v7r, v7i, v8r, v8i, s);                                                                \

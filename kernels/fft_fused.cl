@@ -18,9 +18,6 @@
 
 #include "fft_common.cl"
 
-#define CAT2(a, b) a##b
-#define CAT(a, b) CAT2(a, b)
-
 #define SLOAD(t, SRC, unused)                                                                    \
     real_t v##t##r = SRC##r[(j + t * (N / R_)) * TC + lc];                                       \
     real_t v##t##i = SRC##i[(j + t * (N / R_)) * TC + lc];

@@ -7,14 +7,13 @@
  * those rows: known row i is at y = top + i * step.
  *
  * Specialised with -D REAL=float|double (and -D USE_FP64 for double); -D WG=work-group size
- * of the reductions (a power of two).
+ * of the reductions (a power of two), from lfcl/programs.py.
  */
 
-/* precision: real_t and the fp64 pragma */
-#include "fft_common.cl"
+#include "precision.cl"
 
 #ifndef WG
-#define WG 64
+#error "WG must be defined by the host (lfcl/programs.py)"
 #endif
 
 /* The data step's weight: per row (the captured views), or per pixel for a guided solve

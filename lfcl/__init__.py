@@ -1,8 +1,11 @@
 """lfcl: densely sampled light fields from a few views by shearlet-domain EPI inpainting."""
 
 from .api import Reconstruction, reconstruct, reconstruct_with_info
+from .cache import clear_caches
 from .shearlets import Frame, build_frame, frame_spectra
 
 __version__ = "0.1.0"
 
-__all__ = ["reconstruct", "reconstruct_with_info", "Reconstruction", "build_frame", "frame_spectra", "Frame"]
+__all__ = [
+    "reconstruct", "reconstruct_with_info", "Reconstruction", "build_frame", "frame_spectra", "Frame", "clear_caches",
+]

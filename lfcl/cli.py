@@ -1,4 +1,4 @@
-"""The ``lfcl`` command line: reconstruct, evaluate, devices, demo.
+"""The ``lfcl`` command line: reconstruct, evaluate, devices, cache, demo.
 
 User mistakes (bad folders, files, parameters) end in one ``lfcl: error: ...`` line and
 exit status 2, never a traceback.
@@ -17,7 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from .options import FFT_SIZES, FRAMES, GUIDES, INITS, METHODS, PRECISIONS, SCHEDULES, SHEARS
 from .presets import DEFAULT_QUALITY, QUALITIES
+from .solvers import BACKENDS
 
 MANIFEST = "manifest.json"
 
@@ -41,6 +43,30 @@ def _positive_int(text: str) -> int:
     return value
 
 
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    value = _finite_float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text!r}")
+    return value
+
+
+def _nonnegative_float(text: str) -> float:
+    value = _finite_float(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return value
+
+
 def _finite_float(text: str) -> float:
     try:
         value = float(text)
@@ -53,28 +79,33 @@ def _finite_float(text: str) -> float:
 
 def _add_solver_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("solver")
-    g.add_argument("--method", choices=["dore", "iht"], default="dore", help="DORE-accelerated (default) or plain IHT")
     g.add_argument("--quality", choices=list(QUALITIES), default=DEFAULT_QUALITY,
-                   help="preset: the iterations for the scene's frame, from the measured trade-off "
-                        "(fast: ~5-10x quicker, best: up to +2.5 dB at large disparity; default balanced)")
+                   help="preset, from the measured trade-off (lfcl/presets.py; default balanced)")
+    g.add_argument("--guide", choices=list(GUIDES), default=None,
+                   help="dibr (default): start from a depth-based render of every view and repair it with the "
+                        "sparse prior; none: the published, unguided solve")
+    g.add_argument("--method", choices=list(METHODS), default="dore", help="DORE-accelerated (default) or plain IHT")
     g.add_argument("--iterations", type=_positive_int, help="iterations (overrides --quality)")
-    g.add_argument("--precision", choices=["float32", "float64"], default="float32")
+    g.add_argument("--precision", choices=list(PRECISIONS), default="float32")
     g.add_argument("--luma-only", action="store_true",
                    help="RGB: full iterations on luma only, a fifth on chroma (about half the solver time)")
-    g.add_argument("--lambda-max", type=_finite_float, default=2.0, help="first threshold level (default 2)")
-    g.add_argument("--lambda-min", type=_finite_float, default=0.02, help="last threshold level (default 0.02)")
-    g.add_argument("--schedule", choices=["linear", "exponential"], default="linear")
-    g.add_argument("--tolerance", type=_finite_float, default=0.0,
-                   help="stop early when the relative change is below this")
-    g.add_argument("--init", choices=["interp", "lowpass"], default="interp",
-                   help="first estimate: interpolation along the sheared EPI (default) or Gao's low-pass")
-    g.add_argument("--shear", choices=["cubic", "linear", "nearest"], default="cubic",
-                   help="pre/post-shear interpolation")
-    g.add_argument("--fft-size", choices=["smooth", "pow2"], default="smooth", help="EPI padding: 2^a3^b5^c or 2^a")
+    g.add_argument("--lambda-max", type=_positive_float, help="first threshold level (default: the preset's)")
+    g.add_argument("--lambda-min", type=_positive_float, default=0.02, help="last threshold level (default 0.02)")
+    g.add_argument("--schedule", choices=list(SCHEDULES), default="linear")
+    g.add_argument("--tolerance", type=_nonnegative_float, default=0.0,
+                   help="stop early when the relative change is below this (0: never)")
+    g.add_argument("--init", choices=list(INITS), default="interp",
+                   help="first estimate of an unguided solve: interpolation along the sheared EPI or Gao's low-pass")
+    g.add_argument("--shear", choices=list(SHEARS), default=None,
+                   help="pre/post-shear interpolation (default: the preset's, lanczos6)")
+    g.add_argument("--frame", choices=list(FRAMES), default="authors",
+                   help="authors: the published construction; tight: lfcl's frame fitted to the range")
+    g.add_argument("--fft-size", choices=list(FFT_SIZES), default="smooth", help="EPI padding: 2^a3^b5^c or 2^a")
     g.add_argument("--scales", type=_positive_int, help="frame scales J (default: the smallest the disparity needs)")
-    g.add_argument("--backend", choices=["opencl", "numpy"],
+    g.add_argument("--backend", choices=list(BACKENDS),
                    help="solver backend (default: opencl when a device exists)")
-    g.add_argument("--device", help="OpenCL device: index pair like 0:1 or part of its name (see 'lfcl devices')")
+    g.add_argument("--device", help="OpenCL device: cpu, gpu, accelerator (gpu:1 = the second GPU), an index pair "
+                                    "like 0:1, or part of its name (see 'lfcl devices')")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -101,15 +132,18 @@ def build_parser() -> argparse.ArgumentParser:
     e = sub.add_parser("evaluate", help="PSNR/SSIM/MAE of a reconstruction against ground-truth views")
     e.add_argument("output", help="folder written by 'lfcl reconstruct'")
     e.add_argument("truth", help="folder of ground-truth views (the full row)")
-    e.add_argument("--border", type=int, default=0, help="crop this many pixels at each image edge")
+    e.add_argument("--border", type=_nonnegative_int, default=0, help="crop this many pixels at each image edge")
     e.add_argument("--json", action="store_true", help="print the figures as one JSON object")
 
     sub.add_parser("devices", help="list OpenCL platforms and devices")
 
+    c = sub.add_parser("cache", help="show (or --clear) lfcl's disk cache of frames")
+    c.add_argument("--clear", action="store_true", help="delete every cached file")
+
     d = sub.add_parser("demo", help="make a synthetic row of views, reconstruct it, evaluate it")
     d.add_argument("folder", nargs="?", default="lfcl-demo", help="where to write (default ./lfcl-demo)")
     d.add_argument("--rate", type=_positive_int, default=4)
-    d.add_argument("--backend", choices=["opencl", "numpy"])
+    d.add_argument("--backend", choices=list(BACKENDS))
     d.add_argument("--device")
     return parser
 
@@ -126,6 +160,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_evaluate(args)
         if args.command == "devices":
             return cmd_devices(args)
+        if args.command == "cache":
+            return cmd_cache(args)
         if args.command == "demo":
             return cmd_demo(args)
     except (UserError, InputError, DisparityRangeError) as exc:
@@ -169,6 +205,14 @@ def _parse_rows(text: str | None, height: int) -> slice:
     return slice(y0, y1)
 
 
+def solver_settings(args) -> dict:
+    """The reconstruction options (lfcl.options.Options fields) given on the command line."""
+    return dict(quality=args.quality, guide=args.guide, method=args.method, iterations=args.iterations,
+                precision=args.precision, lambda_max=args.lambda_max, lambda_min=args.lambda_min,
+                schedule=args.schedule, tolerance=args.tolerance, init=args.init, shear=args.shear, frame=args.frame,
+                fft_size=args.fft_size, scales=args.scales, luma_only=args.luma_only)
+
+
 def cmd_reconstruct(args) -> int:
     from .api import reconstruct_with_info
     from .io import hci_disparity_range, output_names, read_folder, write_image
@@ -187,11 +231,8 @@ def cmd_reconstruct(args) -> int:
             source = f"parameters.cfg (disp_min, disp_max) x {args.every}"
     progress = not args.quiet and sys.stderr.isatty()
     result = reconstruct_with_info(
-        views, args.rate, disparity=disparity, backend=args.backend, device=args.device, method=args.method,
-        quality=args.quality, iterations=args.iterations, precision=args.precision, progress=progress,
-        lambda_max=args.lambda_max,
-        lambda_min=args.lambda_min, schedule=args.schedule, tolerance=args.tolerance, init=args.init, shear=args.shear,
-        fft_size=args.fft_size, scales=args.scales, luma_only=args.luma_only,
+        views, args.rate, disparity=disparity, backend=args.backend, device=args.device, progress=progress,
+        **solver_settings(args),
     )
     if result.disparity_source == "estimated":
         source = "estimated from the input views"
@@ -201,6 +242,7 @@ def cmd_reconstruct(args) -> int:
         f"frame J={plan.scales} (K={result.details.get('frame_channels', '-')}, "
         f"{plan.kernel_size}x{plan.kernel_size}), "
         f"{plan.dense_step} dense rows per gap, EPI {plan.epi_height}x{plan.epi_width}; "
+        f"{'guided' if result.details.get('guided') else 'unguided'}, "
         f"{result.options.iterations} {result.options.method.upper()} iterations"
         f"{f' (quality {result.quality})' if result.quality else ''}",
         file=sys.stderr,
@@ -233,12 +275,7 @@ def cmd_reconstruct(args) -> int:
         "frame": {"scales": plan.scales, "channels": result.details.get("frame_channels"),
                   "kernel_size": plan.kernel_size, "dense_step": plan.dense_step,
                   "epi_size": [plan.epi_height, plan.epi_width]},
-        "parameters": {"quality": result.quality, "method": result.options.method,
-                       "iterations": result.options.iterations,
-                       "lambda_max": result.options.lambda_max, "lambda_min": result.options.lambda_min,
-                       "schedule": result.options.schedule, "tolerance": result.options.tolerance,
-                       "init": result.options.init, "luma_only": args.luma_only,
-                       "precision": result.precision, "shear": plan.shear, "fft_size": args.fft_size},
+        "parameters": dict(result.settings.describe() if result.settings else {}, quality=result.quality),
         "backend": result.backend,
         "device": result.device,
         "seconds": round(result.seconds, 3),
@@ -319,6 +356,20 @@ def cmd_devices(args) -> int:
 
     text = list_devices()
     print(text)
+    return 0
+
+
+def cmd_cache(args) -> int:
+    from .cache import disk_cache
+
+    files = disk_cache.files()
+    total = sum(f.stat().st_size for f in files)
+    print(f"{disk_cache.root}: {len(files)} files, {total / 1e6:.1f} MB (cap {disk_cache.cap / 1e6:.0f} MB; "
+          "LFCL_CACHE_DIR, LFCL_CACHE_MB)")
+    for f in reversed(files):  # most recently used first
+        print(f"  {f.stat().st_size / 1e6:8.1f} MB  {f.name}")
+    if args.clear:
+        print(f"cleared {disk_cache.clear() / 1e6:.1f} MB")
     return 0
 
 

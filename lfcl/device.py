@@ -1,16 +1,24 @@
 """OpenCL device selection, the pyopencl way.
 
 ``get_queue(device)`` accepts None (honour ``PYOPENCL_CTX``, else the first GPU, else a CPU
-device), a string (an index pair ``"0:1"`` like ``PYOPENCL_CTX``, or a case-insensitive
-substring of the platform or device name), a ``cl.Device``, a ``cl.Context`` or a
-``cl.CommandQueue``.  It never prompts.  Queues are cached per context so programs and plans
-built for one stay valid.
+device), a string (an index pair ``"0:1"`` like ``PYOPENCL_CTX``, a device type ``"cpu"``,
+``"gpu"`` or ``"accelerator"`` (``"gpu:1"``: the second GPU), or a case-insensitive substring
+of the platform or device name), a ``cl.Device``, a ``cl.Context`` or a ``cl.CommandQueue``.
+It never prompts.
+
+Queues: lfcl makes one context and queue per device it is asked for by name, index or type
+and keeps it (a bounded set: one per device; :func:`lfcl.clear_caches` drops them), so the
+programs and plans built for it stay valid between calls.  For a context the caller passes,
+lfcl makes a queue and keeps no reference to it or to the context (programs and plans are
+cached per context with weak keys, :mod:`lfcl.cache`), so dropping the context frees it.
 """
 
 from __future__ import annotations
 
 import os
 from typing import Any
+
+from .cache import register_clear
 
 __all__ = ["get_queue", "list_devices", "NoOpenCLError", "device_label", "has_fp64"]
 
@@ -26,7 +34,10 @@ class NoOpenCLError(RuntimeError):
     """No usable OpenCL platform or device."""
 
 
-_QUEUES: dict = {}
+DEVICE_TYPES = ("cpu", "gpu", "accelerator")
+
+_DEVICE_QUEUES: dict = {}  # device int_ptr -> queue on a context of lfcl's own
+register_clear(_DEVICE_QUEUES.clear)
 
 
 def _cl():
@@ -68,6 +79,17 @@ def _select(spec: str | None):
         return (gpus or devices)[0][3]
     text = spec.strip()
     parts = text.split(":")
+    kind = parts[0].lower()
+    if kind in DEVICE_TYPES and (len(parts) == 1 or (len(parts) == 2 and parts[1].isdigit())):
+        flag = getattr(cl.device_type, kind.upper())
+        typed = [d for *_, d in devices if d.type & flag]
+        index = int(parts[1]) if len(parts) == 2 else 0
+        if index < len(typed):
+            return typed[index]
+        have = ", ".join(sorted({t for *_, d in devices for t in DEVICE_TYPES
+                                 if d.type & getattr(cl.device_type, t.upper())}))
+        raise NoOpenCLError(f"device {text!r}: {len(typed)} OpenCL device(s) of type {kind} (found: {have}); "
+                            "see 'lfcl devices'")
     if all(p.isdigit() for p in parts) and 1 <= len(parts) <= 2:
         pi = int(parts[0])
         di = int(parts[1]) if len(parts) == 2 else 0
@@ -88,10 +110,7 @@ def get_queue(device: Any = None):
     if isinstance(device, cl.CommandQueue):
         return device
     if isinstance(device, cl.Context):
-        key = ("ctx", device.int_ptr)
-        if key not in _QUEUES:
-            _QUEUES[key] = cl.CommandQueue(device)
-        return _QUEUES[key]
+        return cl.CommandQueue(device)  # the caller owns the context: lfcl keeps nothing of it
     if isinstance(device, cl.Device):
         dev = device
     elif device is None or isinstance(device, str):
@@ -100,11 +119,9 @@ def get_queue(device: Any = None):
     else:
         raise TypeError("device must be None, a str, cl.Device, cl.Context or cl.CommandQueue, "
                         f"got {type(device).__name__}")
-    key = ("dev", dev.int_ptr)
-    if key not in _QUEUES:
-        ctx = cl.Context([dev])
-        _QUEUES[key] = cl.CommandQueue(ctx)
-    return _QUEUES[key]
+    if dev.int_ptr not in _DEVICE_QUEUES:
+        _DEVICE_QUEUES[dev.int_ptr] = cl.CommandQueue(cl.Context([dev]))
+    return _DEVICE_QUEUES[dev.int_ptr]
 
 
 def has_fp64(device) -> bool:
@@ -128,7 +145,7 @@ def list_devices() -> str:
         except cl.Error:
             devices = []
         for di, d in enumerate(devices):
-            kind = cl.device_type.to_string(d.type)
+            kind = "/".join(t for t in DEVICE_TYPES if d.type & getattr(cl.device_type, t.upper())) or "other"
             lines.append(
                 f"  {pi}:{di}  {d.name.strip()}  [{kind}]  {d.global_mem_size / 2**30:.1f} GiB, "
                 f"{d.max_compute_units} compute units, fp64 {'yes' if has_fp64(d) else 'no'}, "

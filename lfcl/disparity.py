@@ -25,11 +25,16 @@ def _box(x: np.ndarray, radius: int) -> np.ndarray:
 
 
 def _gray(views: np.ndarray) -> np.ndarray:
+    """Grey views in [0, 1]: each channel normalised by its own range, then averaged (so HDR
+    channels of any magnitude count alike)."""
     v = np.asarray(views, dtype=np.float32)
-    if v.ndim == 4:
-        v = v.mean(axis=-1)
-    lo, hi = float(v.min()), float(v.max())
-    return (v - lo) / (hi - lo) if hi > lo else np.zeros_like(v)
+    if v.ndim == 3:
+        v = v[..., None]
+    lo = v.min(axis=(0, 1, 2))
+    span = v.max(axis=(0, 1, 2)) - lo
+    g = ((v - lo) / np.where(span > 0, span, 1.0)).mean(axis=-1)
+    lo2, hi2 = float(g.min()), float(g.max())
+    return (g - lo2) / (hi2 - lo2) if hi2 > lo2 else np.zeros_like(g)
 
 
 def match_disparity(a: np.ndarray, b: np.ndarray, search: int, radius: int = 4):

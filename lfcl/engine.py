@@ -18,20 +18,20 @@ returns to the host until the batch is done.  Filter spectra are uploaded once p
 
 from __future__ import annotations
 
-import weakref
 from typing import Any
 
 import numpy as np
 
+from .cache import context_cached
 from .device import device_label, get_queue, has_fp64
 from .epi import EPIPlan
-from .fft import PairFFT2D, get_kernel, pair_plan
+from .fft import PairFFT2D, pair_plan
+from .programs import REDUCTION_WG, get_kernel
 from .reference import DORE_EPS, SolverOptions, StopRule, guided_data, interpolated_start, threshold_levels
 from .shearlets import FrameSpectra
 
 __all__ = ["OpenCLSolver", "DeviceFilters", "device_filters", "solve_on_device"]
 
-REDUCTION_WG = 64
 
 
 def _cl():
@@ -80,18 +80,11 @@ class DeviceFilters:
         return self.rec, k * self.plane
 
 
-_FILTERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
+@context_cached(maxsize=4, key=lambda spectra, dtype: spectra.key + (np.dtype(dtype).str,))
 def device_filters(context, spectra: FrameSpectra, dtype) -> DeviceFilters:
-    """Upload (once per context, frame, EPI size, precision) the filter spectra."""
-    per_ctx = _FILTERS.setdefault(context, {})
-    key = (spectra.scales, tuple(spectra.shape), np.dtype(dtype).str, spectra.stabilised)
-    if key not in per_ctx:
-        if len(per_ctx) >= 4:  # keep device memory bounded across many EPI sizes
-            per_ctx.pop(next(iter(per_ctx)))
-        per_ctx[key] = DeviceFilters(context, spectra, dtype)
-    return per_ctx[key]
+    """Upload (once per context, frame, EPI size, precision) the filter spectra; at most 4
+    sets per context stay on the device (least recently used dropped)."""
+    return DeviceFilters(context, spectra, dtype)
 
 
 class _Workspace:

@@ -22,16 +22,23 @@ cached.  The public helpers mirror NumPy on pyopencl arrays (interleaved complex
 
 from __future__ import annotations
 
-import weakref
 from collections.abc import Sequence
-from importlib import resources
 
 import numpy as np
 
-__all__ = [
-    "factorize", "AxisFFT", "PairFFT2D", "rfft2", "irfft2", "fft2", "ifft2",
-    "get_program", "get_kernel", "pair_plan",
-]
+from .cache import context_cached
+from .programs import (
+    BLOCK,
+    TILE,
+    complex_dtype,
+    composite_twiddle_defines,
+    get_kernel,
+    real_dtype,
+    stockham_kernel,
+    stockham_kernels,
+)
+
+__all__ = ["factorize", "AxisFFT", "PairFFT2D", "rfft2", "irfft2", "fft2", "ifft2", "pair_plan", "axis_plan"]
 
 
 def _cl():
@@ -70,62 +77,6 @@ def factorize(n: int) -> list[int]:
     return out + rest + [15] * fifteens + [5] * (counts[5] - fifteens) + [3] * (counts[3] - fifteens)
 
 
-def kernel_source(name: str) -> str:
-    """The text of a kernel file shipped in the package (``kernels/NAME``), with its
-    ``#include "other.cl"`` lines replaced by those files (so PoCL's cache sees all of it)."""
-    text = resources.files("lfcl.kernels").joinpath(name).read_text()
-    lines = []
-    for line in text.splitlines():
-        stripped = line.strip()
-        if stripped.startswith("#include") and stripped.endswith('.cl"'):
-            lines.append(kernel_source(stripped.split('"')[1]))
-        else:
-            lines.append(line)
-    return "\n".join(lines)
-
-
-_PROGRAMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-_KERNEL_OBJECTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def real_dtype(dtype) -> np.dtype:
-    dtype = np.dtype(dtype)
-    return np.dtype(np.float64) if dtype in (np.float64, np.complex128) else np.dtype(np.float32)
-
-
-def complex_dtype(dtype) -> np.dtype:
-    return np.dtype(np.complex128) if real_dtype(dtype) == np.float64 else np.dtype(np.complex64)
-
-
-def get_program(context, name: str, dtype, defines: tuple = (), prefix: str = ""):
-    """Build (once per context, file, precision, defines and prefix) a program from ``kernels/NAME``.
-
-    Specialised with ``-DREAL=float|double`` (``-DUSE_FP64`` for double) and ``defines``
-    (``("WG=64", ...)``); ``prefix`` is source put first, for a macro too long for -D (the
-    fused FFT's stage list).  PoCL keeps built binaries in ``POCL_CACHE_DIR`` across runs.
-    """
-    cl = _cl()
-    per_ctx = _PROGRAMS.setdefault(context, {})
-    real = real_dtype(dtype)
-    key = (name, real.str, tuple(defines), prefix)
-    if key not in per_ctx:
-        options = [f"-DREAL={'double' if real == np.float64 else 'float'}"] + [f"-D{d}" for d in defines]
-        if real == np.float64:
-            options.append("-DUSE_FP64")
-        per_ctx[key] = cl.Program(context, prefix + kernel_source(name)).build(options=options)
-    return per_ctx[key]
-
-
-def get_kernel(context, name: str, dtype, kernel: str, defines: tuple = ()):
-    """A ``cl.Kernel`` from ``kernels/NAME``, created once per context, precision and defines
-    (looking a kernel up by attribute costs ~100 us per call on PoCL)."""
-    per_ctx = _KERNEL_OBJECTS.setdefault(context, {})
-    key = (name, real_dtype(dtype).str, kernel, tuple(defines))
-    if key not in per_ctx:
-        per_ctx[key] = _cl().Kernel(get_program(context, name, dtype, defines), kernel)
-    return per_ctx[key]
-
-
 def _local_columns(c: int, limit: int = 256) -> int | None:
     """Largest divisor of c not above limit (work-group width along the contiguous axis).
 
@@ -162,15 +113,27 @@ class AxisFFT:
         self.twiddles = cl.Buffer(context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=table)
         self._dummy = cl.Buffer(context, cl.mem_flags.READ_ONLY, 16)
 
+    def variants(self, inverse: bool, loads: Sequence[str] = ("PLAIN",), stores: Sequence[str] = ("PLAIN",)):
+        """The (radix, inverse, load, store) kernels a transform uses: ``loads`` on its first
+        pass, ``stores`` on its last (every other pass plain)."""
+        last = len(self.passes) - 1
+        out = set()
+        for i, (r, _, _) in enumerate(self.passes):
+            for lm in loads if i == 0 else ("PLAIN",):
+                for sm in stores if i == last else ("PLAIN",):
+                    out.add((r, inverse, lm, sm))
+        return out
+
     def run(self, queue, src, a, b, batch: int, columns: int, inverse: bool = False, *,
             tau: float | None = None, load_filter=None, final=None, store_filter=None,
-            accumulate: bool = False):
+            accumulate: bool = False, kernels: dict | None = None):
         """Transform src through a and b (ping-pong; b may be src); returns the result buffer.
 
         Fusions: ``tau`` thresholds the first load, ``load_filter=(buf, offset)`` multiplies
         it by a real filter plane; ``final`` receives the last pass's output, multiplied by
         ``store_filter=(buf, offset)`` and stored, or added when ``accumulate``.  Each
-        combination is its own compiled kernel (``fft_r{R}_{dir}_{load}_{store}``).
+        combination is its own compiled kernel; ``kernels`` (from :func:`stockham_kernels`)
+        are used where they have it, the others built on their own.
         """
         width = _local_columns(columns, min(256, queue.device.max_work_group_size))
         local = (width, 1, 1) if width else None
@@ -190,8 +153,11 @@ class AxisFFT:
                 if store_filter is not None:
                     smode = "ACCUMULATE" if accumulate else "FILTER"
                     sbuf, soff = store_filter
-            name = f"fft_r{r}_{'inv' if inverse else 'fwd'}_{lmode}_{smode}"
-            get_kernel(self.context, "fft.cl", self.real, name)(
+            variant = (r, inverse, lmode, smode)
+            kernel = kernels.get(variant) if kernels else None
+            if kernel is None:
+                kernel = stockham_kernel(self.context, self.real, *variant)
+            kernel(
                 queue, (columns, self.n // r, batch), local, cur_in, dst, self.twiddles,
                 np.int32(self.n), np.int32(ns), np.int32(off), real(tau or 0.0),
                 lbuf, np.int64(loff), sbuf, np.int64(soff),
@@ -200,19 +166,10 @@ class AxisFFT:
         return cur_in
 
 
-def _per_context(cache: weakref.WeakKeyDictionary, context, key, make):
-    per_ctx = cache.setdefault(context, {})
-    if key not in per_ctx:
-        per_ctx[key] = make()
-    return per_ctx[key]
-
-
-_AXIS_PLANS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
+@context_cached(maxsize=64)
 def axis_plan(context, n: int, dtype) -> AxisFFT:
     """Cached :class:`AxisFFT` per (context, length, precision)."""
-    return _per_context(_AXIS_PLANS, context, (int(n), real_dtype(dtype).str), lambda: AxisFFT(context, n, dtype))
+    return AxisFFT(context, n, dtype)
 
 
 class FusedAxisFFT:
@@ -242,9 +199,10 @@ class FusedAxisFFT:
         key = (inverse, lmode, smode, transpose_out)
         if key not in self._kernels:
             defines = self._defines + (f"LM={lmode}", f"SM={smode}", f"TRANSPOSE_OUT={int(transpose_out)}")
-            program = get_program(self.context, "fft_fused.cl", self.real, defines,
-                                  prefix=f"#define STAGES(S) {self._stages}\n")
-            self._kernels[key] = _cl().Kernel(program, "fused_inv" if inverse else "fused_fwd")
+            prefix = "".join(composite_twiddle_defines(r) for r in set(self.stockham.radices))
+            self._kernels[key] = get_kernel(self.context, "fft_fused.cl", self.real,
+                                            "fused_inv" if inverse else "fused_fwd", defines,
+                                            prefix + f"#define STAGES(S) {self._stages}\n")
         return self._kernels[key]
 
     def run(self, queue, src, dst, batch: int, columns: int, inverse: bool = False, *, tau=None,
@@ -288,23 +246,11 @@ def prefers_fused(device) -> bool:
     return not bool(device.type & _cl().device_type.CPU)
 
 
-_FUSED_PLANS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
+@context_cached(maxsize=64)
 def fused_plan(context, n: int, dtype) -> FusedAxisFFT | None:
     """Cached :class:`FusedAxisFFT` for the context's device, or None where no tile fits."""
-
-    def make():
-        tc = fused_tile(context.devices[0], n, real_dtype(dtype).itemsize)
-        return FusedAxisFFT(context, n, dtype, tc) if tc else None
-
-    return _per_context(_FUSED_PLANS, context, (int(n), real_dtype(dtype).str), make)
-
-
-TILE = 16
-
-
-BLOCK = 32
+    tc = fused_tile(context.devices[0], n, real_dtype(dtype).itemsize)
+    return FusedAxisFFT(context, n, dtype, tc) if tc else None
 
 
 def transpose_planes(queue, context, dtype, src, dst, planes: int, rows: int, cols: int):
@@ -313,7 +259,7 @@ def transpose_planes(queue, context, dtype, src, dst, planes: int, rows: int, co
     GPUs: a local-memory tile (coalesced reads and writes); CPUs: 32 x 32 blocks of plain
     copies (PoCL runs these 1.5-3x faster than the tile, see ``transpose_block``)."""
     if prefers_fused(queue.device):
-        kernel = get_kernel(context, "fft.cl", dtype, "transpose")
+        kernel = get_kernel(context, "transpose.cl", dtype, "transpose", (f"TILE={TILE}",))
         gx = -(-cols // TILE) * TILE
         gy = -(-rows // TILE) * TILE
         kernel(queue, (gx, gy, planes), (TILE, TILE, 1), src, dst, np.int32(rows), np.int32(cols))
@@ -321,7 +267,7 @@ def transpose_planes(queue, context, dtype, src, dst, planes: int, rows: int, co
     side = BLOCK
     while side * side > queue.device.max_work_group_size:
         side //= 2
-    kernel = get_kernel(context, "fft.cl", dtype, "transpose_block")
+    kernel = get_kernel(context, "transpose.cl", dtype, "transpose_block", (f"TILE={TILE}",))
     gr = -(-rows // side) * side
     gc = -(-cols // side) * side
     kernel(queue, (gr, gc, planes), (side, side, 1), src, dst, np.int32(rows), np.int32(cols))
@@ -353,6 +299,14 @@ class PairFFT2D:
         self.fused = self.fused_t is not None and self.fused_x is not None
         if fused and not self.fused:
             raise ValueError(f"no fused FFT tile fits the device's local memory for {self.h} x {self.w}")
+        # the Stockham passes the solver drives (thresholded forward, filtered inverse,
+        # accumulating last store), all in one program built now
+        self.kernels: dict = {}
+        if not self.fused:
+            variants = (self.along_t.variants(False, ("PLAIN", "THRESHOLD"))
+                        | self.along_x.variants(False, stores=("PLAIN", "FILTER", "ACCUMULATE"))
+                        | self.along_x.variants(True, ("PLAIN", "FILTER")) | self.along_t.variants(True))
+            self.kernels = stockham_kernels(context, self.real, variants)
 
     @property
     def plane(self) -> int:
@@ -364,11 +318,11 @@ class PairFFT2D:
             self.fused_t.run(queue, x, work, pairs, self.w, tau=tau, transpose_out=True)
             return self.fused_x.run(queue, work, out if out is not None else x, pairs, self.h,
                                     store_filter=store_filter, accumulate=accumulate)
-        r1 = self.along_t.run(queue, x, work, x, pairs, self.w, tau=tau)
+        r1 = self.along_t.run(queue, x, work, x, pairs, self.w, tau=tau, kernels=self.kernels)
         other = work if r1 is x else x
         transpose_planes(queue, self.context, self.real, r1, other, 2 * pairs, self.h, self.w)
         return self.along_x.run(queue, other, r1, other, pairs, self.h, final=out,
-                                store_filter=store_filter, accumulate=accumulate)
+                                store_filter=store_filter, accumulate=accumulate, kernels=self.kernels)
 
     def inverse(self, queue, spectrum, work_a, work_b, pairs: int, *, load_filter=None):
         """Spectrum (kept) -> planes in work_a or work_b (returned)."""
@@ -376,19 +330,21 @@ class PairFFT2D:
             self.fused_x.run(queue, spectrum, work_a, pairs, self.h, inverse=True, load_filter=load_filter,
                              transpose_out=True)
             return self.fused_t.run(queue, work_a, work_b, pairs, self.w, inverse=True)
-        r1 = self.along_x.run(queue, spectrum, work_a, work_b, pairs, self.h, inverse=True, load_filter=load_filter)
+        r1 = self.along_x.run(queue, spectrum, work_a, work_b, pairs, self.h, inverse=True, load_filter=load_filter,
+                              kernels=self.kernels)
         other = work_b if r1 is work_a else work_a
         transpose_planes(queue, self.context, self.real, r1, other, 2 * pairs, self.w, self.h)
-        return self.along_t.run(queue, other, r1, other, pairs, self.w, inverse=True)
-
-
-_PAIR_PLANS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        return self.along_t.run(queue, other, r1, other, pairs, self.w, inverse=True, kernels=self.kernels)
 
 
 def pair_plan(context, shape, dtype, fused: bool | None = None) -> PairFFT2D:
     """Cached :class:`PairFFT2D` per (context, shape, precision, kernel choice)."""
-    key = (int(shape[0]), int(shape[1]), real_dtype(dtype).str, fused)
-    return _per_context(_PAIR_PLANS, context, key, lambda: PairFFT2D(context, shape, dtype, fused))
+    return _pair_plan(context, int(shape[0]), int(shape[1]), real_dtype(dtype).str, fused)
+
+
+@context_cached(maxsize=32)
+def _pair_plan(context, h: int, w: int, real: str, fused: bool | None) -> PairFFT2D:
+    return PairFFT2D(context, (h, w), real, fused)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -422,7 +378,7 @@ def _complex_2d(z, inverse: bool):
     plan = pair_plan(ctx, (h, w), real)
     a = cla.empty(queue, (batch, 2, h, w), real)
     b = cla.empty_like(a)
-    get_kernel(ctx, "fft.cl", real, "deinterleave")(queue, (w, h, batch), None, zc.data, a.data)
+    get_kernel(ctx, "fft_convert.cl", real, "deinterleave")(queue, (w, h, batch), None, zc.data, a.data)
     if inverse:  # the inverse reads the transposed layout
         transpose_planes(queue, ctx, real, a.data, b.data, 2 * batch, h, w)
         res = plan.inverse(queue, b.data, a.data, b.data, batch)
@@ -433,7 +389,7 @@ def _complex_2d(z, inverse: bool):
         res = other
     out = cla.empty(queue, (batch, h, w), cdt)
     scale = 1.0 / (h * w) if inverse else 1.0
-    get_kernel(ctx, "fft.cl", real, "interleave")(queue, (w, h, batch), None, res, out.data, real.type(scale))
+    get_kernel(ctx, "fft_convert.cl", real, "interleave")(queue, (w, h, batch), None, res, out.data, real.type(scale))
     return out.reshape(z.shape)
 
 
@@ -471,7 +427,8 @@ def rfft2(x):
     spec = pair_plan(ctx, (h, w), real).forward(queue, a.data, b.data, pairs)
     wr = w // 2 + 1
     out = cla.empty(queue, (2 * pairs, h, wr), complex_dtype(real))
-    get_kernel(ctx, "fft.cl", real, "pair_split")(queue, (wr, h, pairs), None, spec, out.data, np.int32(h), np.int32(w))
+    get_kernel(ctx, "fft_convert.cl", real, "pair_split")(queue, (wr, h, pairs), None, spec, out.data, np.int32(h),
+                                                          np.int32(w))
     return out[:batch].reshape(tuple(x.shape[:-2]) + (h, wr))
 
 
@@ -493,11 +450,12 @@ def irfft2(spectrum, shape: Sequence[int]):
     padded = cla.zeros(queue, (2 * pairs, h, wr), cdt)
     _cl().enqueue_copy(queue, padded.data, s.data, byte_count=s.nbytes)
     z = cla.empty(queue, (2 * pairs, h, w), real)
-    get_kernel(ctx, "fft.cl", real, "pair_join")(queue, (w, h, pairs), None, padded.data, z.data, np.int32(h),
-                                                 np.int32(w))
+    get_kernel(ctx, "fft_convert.cl", real, "pair_join")(queue, (w, h, pairs), None, padded.data, z.data,
+                                                         np.int32(h), np.int32(w))
     a = cla.empty_like(z)
     b = cla.empty_like(z)
     res = pair_plan(ctx, (h, w), real).inverse(queue, z.data, a.data, b.data, pairs)
     holder = a if res is a.data else b
-    get_kernel(ctx, "fft.cl", real, "scale_real")(queue, (holder.size,), None, holder.data, real.type(1.0 / (h * w)))
+    get_kernel(ctx, "fft_convert.cl", real, "scale_real")(queue, (holder.size,), None, holder.data,
+                                                          real.type(1.0 / (h * w)))
     return holder[:batch].reshape(tuple(spectrum.shape[:-2]) + (h, w))

@@ -29,16 +29,18 @@ import numpy as np
 
 from .baselines import warp_pair
 
-__all__ = ["GuideOptions", "render_dense", "noise_level"]
+__all__ = ["GuideOptions", "render_dense", "consistency_sigma", "noise_level"]
 
 
 @dataclass(frozen=True)
 class GuideOptions:
     """How much the solver trusts the render (defaults measured, README "Guidance")."""
 
-    sigma: float = 0.02  # photo-consistency scale, fraction of the data range (at least 3x the noise)
+    sigma: float = 0.005  # photo-consistency scale, fraction of the data range; with ``adaptive`` a floor
+    adaptive: float = 4.0  # if > 0: sigma = max(sigma, adaptive * median |a - b| over the pixels both inputs see)
     single: float = 0.0  # weight of pixels only one input sees
     strength: float = 1.0  # overall factor on the weights
+    keep: float = 1.0  # output = keep c render + (1 - keep c) solved on the synthesised views
 
 
 def noise_level(floats: np.ndarray) -> float:
@@ -50,30 +52,64 @@ def noise_level(floats: np.ndarray) -> float:
     return float(np.median(np.abs(d)) / 0.6745 / np.sqrt(6.0))
 
 
+def _inverse_scale(scale: float | np.ndarray, channels: int) -> np.ndarray:
+    per_channel = np.broadcast_to(np.asarray(scale, dtype=np.float64), (channels,))
+    return (1.0 / np.where(per_channel > 0, per_channel, 1.0)).astype(np.float32)
+
+
+def consistency_sigma(floats: np.ndarray, maps: np.ndarray, options: GuideOptions = GuideOptions(),
+                      scale: float | np.ndarray = 1.0, max_rows: int = 64) -> float:
+    """The photo-consistency scale for a whole light field: ``sigma``, or with ``adaptive``
+    at least ``adaptive`` x the median difference of the two warped inputs where both see the
+    pixel, half-way between inputs, on up to ``max_rows`` image rows spread over the image
+    (one figure for every band, so bands solved apart agree)."""
+    if options.adaptive <= 0:
+        return max(options.sigma, 1e-12)
+    n, h = floats.shape[:2]
+    rows = np.unique(np.linspace(0, h - 1, min(h, max_rows)).round().astype(int))
+    inv = _inverse_scale(scale, floats.shape[-1])
+    sub, sub_maps = floats[:, rows], maps[:, rows]
+    diffs = []
+    for i in range(n - 1):
+        pair = warp_pair(sub, sub_maps, i, 0.5)
+        _, mix, _ = pair.blend()
+        diffs.append((np.abs(pair.a - pair.b) * inv).mean(axis=-1)[mix])
+    values = np.concatenate(diffs) if diffs else np.zeros(0)
+    typical = float(np.median(values)) if values.size else 0.0
+    return max(options.sigma, options.adaptive * typical, 1e-12)
+
+
 def render_dense(floats: np.ndarray, maps: np.ndarray, dense_step: int, options: GuideOptions = GuideOptions(),
-                 scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+                 scale: float | np.ndarray = 1.0, sigma: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """DIBR render and confidence of every dense row between the inputs.
 
     floats: (n, H, W, C) views; maps: (n, H, W) disparity in px between consecutive inputs;
-    ``scale``: the data range (``sigma`` is relative to it).  Returns values
+    ``scale``: the data range, one per channel or for all (the channels' differences are
+    measured relative to it, so HDR channels of any magnitude weigh alike); ``sigma``: the
+    photo-consistency scale (default :func:`consistency_sigma` of these rows).  Returns values
     ((n - 1) D + 1, H, W, C) float32 (the inputs on rows 0, D, 2D, ...) and confidence
     ((n - 1) D + 1, H, W) float32 in [0, 1] (1 on the inputs' rows).
     """
     n, h, w, c = floats.shape
     dense = (n - 1) * dense_step + 1
     values = np.empty((dense, h, w, c), np.float32)
-    confidence = np.empty((dense, h, w), np.float32)
-    sigma = max(options.sigma * scale, 1e-12)
+    inverse_scale = _inverse_scale(scale, c)
+    if sigma is None:
+        sigma = consistency_sigma(floats, maps, options, scale)
+    differences = np.zeros((dense, h, w), np.float32)
+    kind = np.zeros((dense, h, w), np.int8)  # 2: both inputs see the pixel, 1: one does, 0: a hole
     for r in range(dense):
         i, k = divmod(r, dense_step)
         if k == 0:
             values[r] = floats[i]
-            confidence[r] = 1.0
             continue
         pair = warp_pair(floats, maps, i, k / dense_step)
         image, mix, _ = pair.blend()
         values[r] = image
-        agree = np.exp(-((np.abs(pair.a - pair.b).mean(axis=-1) / sigma) ** 2))
-        single = (pair.va | pair.vb) & ~mix
-        confidence[r] = options.strength * np.where(mix, agree, np.where(single, options.single, 0.0))
-    return values, np.clip(confidence, 0.0, 1.0)
+        differences[r] = (np.abs(pair.a - pair.b) * inverse_scale).mean(axis=-1)
+        kind[r] = np.where(mix, 2, np.where(pair.va | pair.vb, 1, 0))
+    inner = kind == 2
+    agree = np.exp(-((differences / sigma) ** 2))
+    confidence = options.strength * np.where(inner, agree, np.where(kind == 1, options.single, 0.0))
+    confidence[::dense_step] = 1.0
+    return values, np.clip(confidence, 0.0, 1.0).astype(np.float32)

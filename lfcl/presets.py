@@ -1,44 +1,63 @@
-"""Quality presets: how many solver iterations a scene gets, from the measured trade-off.
+"""Quality presets: what a reconstruction does by default, from the measured trade-off.
 
-``bench/tradeoff.py`` found one knob that matters for time and quality alike: the number of
-DORE iterations; the right number grows with the frame's number of scales J (set by the
-scene's disparity range, see :mod:`lfcl.epi`).  Measured on 8-16-row bands (PoCL CPU,
-README "Speed against accuracy"):
+Two regimes, both measured with ``bench/tradeoff.py`` (README "Presets"):
 
-* J <= 2 (range <= 4 px between inputs; Lytro x2, synthetic x4): PSNR peaks after 5-20
-  iterations and then *falls* (more iterations sharpen noise and aliasing that blending
-  averages away), so even ``best`` stops at 20;
-* J = 3 (up to 8 px; backgammon x2): +0.4 dB from 30 to 100 iterations;
-* J >= 4 (8-64 px; backgammon x4): +2.4 dB from 30 to 100, still rising at 200.
+* **guided** (the default, :mod:`lfcl.guide`): the solve starts from a depth-based render
+  of every dense row and keeps pulling toward it where the two inputs agree.  The sparse
+  prior then only repairs what the render got wrong, so few iterations are needed and
+  more hardly help (32-row bands: 20 iterations are within 0.1 dB of 40 on every case);
+  the threshold schedule starts at 0.5 instead of 2 (a start this good is not rebuilt from
+  scratch).
+* **plain** (``guide="none"``, the published method): iterations by the frame's scales J,
+  more at large disparity, as the previous trade-off measured.
 
-Other knobs (float64, a larger frame, power-of-two FFTs, taller EPIs, the exponential
-schedule, a lower threshold floor) cost time and did not lift PSNR in that sweep, so the
-presets leave them at their defaults.  ``fast`` is at least 5x cheaper than ``best`` in
-iterations at every J; ``balanced`` (the default) is what a first run should use.
+Both use Lanczos-6 shears: a pre-shear and a post-shear with Keys cubic interpolation cost
+a sharp render up to 1.7 dB (Tower x2), and the plain solve 0 to 0.3 dB (six cases), measured.
 """
 
 from __future__ import annotations
 
-__all__ = ["QUALITIES", "DEFAULT_QUALITY", "preset_iterations"]
+__all__ = ["QUALITIES", "DEFAULT_QUALITY", "preset_iterations", "Preset", "preset"]
+
+from dataclasses import dataclass
 
 DEFAULT_QUALITY = "balanced"
 
-# DORE iterations by frame scales J: (J <= 2, J = 3, J >= 4)
-_DORE_ITERATIONS = {
+# plain solve: DORE iterations by frame scales J: (J <= 2, J = 3, J >= 4)
+_PLAIN_ITERATIONS = {
     "fast": (3, 10, 15),
     "balanced": (10, 30, 50),
     "best": (20, 100, 150),
 }
-QUALITIES = tuple(_DORE_ITERATIONS)
+# guided solve: DORE iterations (any J)
+_GUIDED_ITERATIONS = {"fast": 5, "balanced": 20, "best": 40}
+QUALITIES = tuple(_PLAIN_ITERATIONS)
 
 # plain IHT needs about 3x the iterations of DORE for the same PSNR (Gao's defaults: 100 vs 30)
 _IHT_FACTOR = 3
 
 
-def preset_iterations(quality: str, method: str, scales: int) -> int:
-    """Iterations for a preset, solver method and frame size J."""
-    if quality not in _DORE_ITERATIONS:
+@dataclass(frozen=True)
+class Preset:
+    iterations: int
+    lambda_max: float
+    shear: str
+    guided: bool
+
+
+def preset_iterations(quality: str, method: str, scales: int, guided: bool = False) -> int:
+    """Iterations for a preset, solver method, frame size J and regime."""
+    if quality not in _PLAIN_ITERATIONS:
         raise ValueError(f"quality must be one of {', '.join(QUALITIES)}, got {quality!r}")
-    small, mid, large = _DORE_ITERATIONS[quality]
-    n = small if scales <= 2 else mid if scales == 3 else large
+    if guided:
+        n = _GUIDED_ITERATIONS[quality]
+    else:
+        small, mid, large = _PLAIN_ITERATIONS[quality]
+        n = small if scales <= 2 else mid if scales == 3 else large
     return n * (_IHT_FACTOR if method == "iht" else 1)
+
+
+def preset(quality: str, method: str, scales: int, guided: bool) -> Preset:
+    """The preset's iterations, first threshold level and shear interpolation."""
+    return Preset(preset_iterations(quality, method, scales, guided), 0.5 if guided else 2.0,
+                  "lanczos6", guided)

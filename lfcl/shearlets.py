@@ -18,12 +18,11 @@ Public entry points:
 from __future__ import annotations
 
 import functools
-import hashlib
-import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
+
+from .cache import BoundedMemo, disk_cache, register_clear
 
 __all__ = ["Frame", "FrameSpectra", "build_frame", "frame_spectra", "kernel_size", "MAX_SCALES"]
 
@@ -303,33 +302,7 @@ def _to_spatial(freq: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.moveaxis(spatial.real, 2, 0))
 
 
-def _cache_dir() -> Path:
-    root = os.environ.get("LFCL_CACHE_DIR")
-    if root:
-        return Path(root)
-    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "lfcl"
-
-
-def _load_or_build(name: str, builder):
-    """Load arrays from the disk cache, or build and store them (atomic write)."""
-    path = _cache_dir() / name
-    try:
-        with np.load(path) as data:
-            return {k: data[k] for k in data.files}
-    except (OSError, ValueError, KeyError, EOFError):
-        pass
-    arrays = builder()
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-        np.savez(tmp, **arrays)
-        os.replace(tmp, path)
-    except OSError:
-        pass  # a read-only cache is not an error: we just rebuild next time
-    return arrays
-
-
-@functools.cache
+@functools.cache  # at most MAX_SCALES entries
 def build_frame(scales: int) -> Frame:
     """Build (or load from the disk cache) the J-scale EPI shearlet frame, J = 1..6."""
     if not isinstance(scales, (int, np.integer)) or not 1 <= scales <= MAX_SCALES:
@@ -340,7 +313,9 @@ def build_frame(scales: int) -> Frame:
         freq, dual, rms = _build_frequency_system(scales)
         return {"dec": _to_spatial(freq), "rec": _to_spatial(dual), "weights": rms}
 
-    arrays = _load_or_build(f"frame_J{scales}_v{_FRAME_VERSION}.npz", builder)
+    # the spatial kernels are cached on disk (J = 5 / 6 take 2.7 / 27 s to build; 71 / 556 MB raw:
+    # float64 does not compress, compressed files took as long to read as the spectra to compute)
+    arrays = disk_cache.load_or_build(f"frame_J{scales}_v{_FRAME_VERSION}.npz", builder)
     for a in arrays.values():
         a.setflags(write=False)
     return Frame(scales, arrays["dec"], arrays["rec"], arrays["weights"])
@@ -360,10 +335,16 @@ class FrameSpectra:
     rec: np.ndarray
     thresholds_scale: np.ndarray
     stabilised: bool = True
+    name: str = "authors"  # which construction and parameters: part of every cache key
 
     @property
     def channels(self) -> int:
         return self.dec.shape[0]
+
+    @property
+    def key(self) -> tuple:
+        """Identifies the spectra: (name, J, H, W, stabilised)."""
+        return (self.name, self.scales, tuple(self.shape), self.stabilised)
 
 
 def _padded_spectra(kernels: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
@@ -392,24 +373,33 @@ def stabilised_dual(dec: np.ndarray, rec: np.ndarray) -> np.ndarray:
     return rec * np.where(partition > 1.0, 1.0 / np.maximum(partition, 1e-30), 1.0)[None]
 
 
-@functools.lru_cache(maxsize=16)
+_SPECTRA = BoundedMemo(max_bytes=int(1.5e9))  # a J = 6 system at 576 x 625 alone is 575 MB
+register_clear(_SPECTRA.clear)
+register_clear(build_frame.cache_clear)
+
+
 def frame_spectra(scales: int, shape: tuple[int, int], stabilised: bool = True) -> FrameSpectra:
     """Spectra of the J-scale frame zero-padded (centred) to an EPI of size H x W, float64.
 
     The synthesis spectra are stabilised (:func:`stabilised_dual`) unless ``stabilised`` is
-    False (the authors' dual as is, for reproducing the published pipeline)."""
+    False (the authors' dual as is, for reproducing the published pipeline).  Kept in memory
+    (least recently used first out, 1.5 GB in all), never on disk: computing them takes
+    0.6 / 3.2 / 8.4 s for J = 4 / 5 / 6 at typical EPI sizes, reading them back raw 0.03 /
+    0.25 / 0.64 s but at 55 / 226 / 575 MB a file (measured), which is what filled the old
+    unbounded cache."""
     h, w = int(shape[0]), int(shape[1])
-    frame = build_frame(scales)
-    key = hashlib.sha1(f"{scales}-{h}-{w}-{_FRAME_VERSION}".encode()).hexdigest()[:12]
 
-    def builder():
+    def build() -> dict[str, np.ndarray]:
+        frame = build_frame(scales)
         dec = _padded_spectra(frame.dec, (h, w))
         rec = _padded_spectra(frame.rec, (h, w))
-        return {"dec": dec, "rec": rec, "rec_stabilised": stabilised_dual(dec, rec)}
+        arrays = {"dec": dec, "rec": rec, "rec_stabilised": stabilised_dual(dec, rec)}
+        for a in arrays.values():
+            a.setflags(write=False)
+        return arrays
 
-    arrays = _load_or_build(f"spectra_J{scales}_{h}x{w}_{key}.npz", builder)
-    for a in arrays.values():
-        a.setflags(write=False)
+    arrays = _SPECTRA.get((int(scales), h, w), build)
+    frame = build_frame(scales)
     scale = frame.weights * frame.size / np.sqrt(h * w)
     rec = arrays["rec_stabilised"] if stabilised else arrays["rec"]
     return FrameSpectra(scales, (h, w), arrays["dec"], rec, scale, bool(stabilised))

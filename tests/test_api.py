@@ -43,7 +43,45 @@ def test_captured_views_come_back_unchanged_in_the_input_dtype():
         assert out.dtype == dtype and out.shape == (7,) + arr.shape[1:]
         np.testing.assert_array_equal(out[::2], arr)
     grey = lfcl.reconstruct(inputs[..., 0], 2, disparity=(0, 3), backend="numpy", iterations=5)
-    assert grey.shape == (7, 8, 64, 1)
+    assert grey.shape == (7, 8, 64)  # grey stays grey
+    np.testing.assert_array_equal(grey[::2], inputs[..., 0])
+
+
+def test_channel_axis_keeps_the_callers_layout():
+    inputs, _ = _scene_views(2, height=8, width=64)
+    last = lfcl.reconstruct(inputs, 2, disparity=(0, 3), backend="numpy", iterations=3)
+    first = lfcl.reconstruct(np.moveaxis(inputs, -1, 1), 2, disparity=(0, 3), backend="numpy", iterations=3,
+                             channel_axis=1)
+    assert first.shape == (7, 3, 8, 64)
+    np.testing.assert_array_equal(np.moveaxis(first, 1, -1), last)
+    with pytest.raises(ValueError, match="channel_axis cannot be 0"):
+        lfcl.reconstruct(inputs, 2, disparity=(0, 3), channel_axis=0)
+
+
+@pytest.mark.parametrize("option,value,message", [
+    ("tolerance", -1, "tolerance must be >= 0"),
+    ("iterations", 0, "iterations must be >= 1"),
+    ("iterations", 2.5, "iterations must be an integer"),
+    ("lambda_max", 0.0, "lambda_max must be > 0"),
+    ("lambda_min", float("nan"), "lambda_min must be a finite number"),
+    ("memory_budget", -5, "memory_budget must be > 0"),
+    ("rows_per_block", 0, "rows_per_block must be >= 1"),
+    ("frame_density", 0, "frame_density must be > 0"),
+    ("quality", "ultra", "quality must be one of fast, balanced, best"),
+    ("shear", "bicubic", "shear must be one of"),
+    ("guide", "magic", "guide must be one of dibr, none"),
+])
+def test_every_option_is_validated_with_its_name(option, value, message):
+    inputs, _ = _scene_views(2, height=4, width=32)
+    with pytest.raises(ValueError, match=message):
+        lfcl.reconstruct(inputs, 2, disparity=(0, 3), backend="numpy", **{option: value})
+
+
+@pytest.mark.parametrize("rate", [0, -2, 2.5, True, "4"])
+def test_bad_rates_are_refused(rate):
+    inputs, _ = _scene_views(2, height=4, width=32)
+    with pytest.raises(ValueError, match="rate must be an integer >= 1"):
+        lfcl.reconstruct(inputs, rate, disparity=(0, 3), backend="numpy")
 
 
 def test_rate_one_returns_the_input():

@@ -118,7 +118,7 @@ def test_no_opencl_platform_gives_install_advice(monkeypatch, capsys):
         raise cl.Error("clGetPlatformIDs failed: PLATFORM_NOT_FOUND_KHR")
 
     monkeypatch.setattr(cl, "get_platforms", no_platforms)
-    monkeypatch.setattr(device, "_QUEUES", {})
+    monkeypatch.setattr(device, "_DEVICE_QUEUES", {})
     with pytest.raises(device.NoOpenCLError, match="pyopencl\\[pocl\\]"):
         device.get_queue(None)
     assert main(["devices"]) == 2

@@ -76,24 +76,30 @@ def test_two_views_and_rate_one():
 
 
 @pytest.mark.parametrize("backend", ["numpy", "opencl"])
-def test_a_thousand_dore_iterations_stay_bounded(backend):
-    """No divergence: the iterate stays within a small factor of the data range, no NaN."""
-    views = _views(height=1, width=40, n=3, disparities=(0.0, 2.0))[..., :1]
-    worst = []
-    if backend == "numpy":
-        from lfcl.epi import plan_epis, sample_rows
-        from lfcl.shearlets import frame_spectra
+def test_a_thousand_dore_iterations_stay_bounded(backend, request):
+    """No divergence: the iterate itself (not the clipped output) stays within a small factor
+    of the data range for 1000 iterations at the lowest thresholds, no NaN."""
+    from lfcl.epi import plan_epis, sample_rows
+    from lfcl.shearlets import frame_spectra
 
-        plan = plan_epis(3, 40, 2, 0, 2)
-        rows = views[:, 0, :, 0][None]
-        data = np.zeros((1, plan.epi_height, plan.epi_width), np.float32)
-        data[:, plan.known_rows] = sample_rows(rows, plan.pre_shear_positions())
-        spectra = frame_spectra(plan.scales, (plan.epi_height, plan.epi_width))
-        solve(data, plan.mask(), spectra, SolverOptions(iterations=1000),
-              callback=lambda i, f: worst.append(float(np.abs(f).max())))
-        assert len(worst) == 1000
-        assert np.all(np.isfinite(worst)) and max(worst) < 3.0
+    views = _views(height=1, width=40, n=3, disparities=(0.0, 2.0))[..., :1]
+    plan = plan_epis(3, 40, 2, 0, 2)
+    rows = views[:, 0, :, 0][None]
+    data = np.zeros((2, plan.epi_height, plan.epi_width), np.float32)
+    data[:, plan.known_rows] = sample_rows(rows, plan.pre_shear_positions())
+    spectra = frame_spectra(plan.scales, (plan.epi_height, plan.epi_width))
+    worst = []
+
+    def record(i, f):
+        worst.append(float(np.abs(f).max()))
+
+    options = SolverOptions(iterations=1000)
+    if backend == "numpy":
+        solve(data, plan.mask(), spectra, options, callback=record)
     else:
-        pytest.importorskip("pyopencl")
-        out = lfcl.reconstruct(views, 2, disparity=(0, 2), backend="opencl", iterations=1000)
-        assert np.all(np.isfinite(out)) and out.min() >= views.min() - 1e-6 and out.max() <= views.max() + 1e-6
+        from lfcl.engine import solve_on_device
+
+        queue = request.getfixturevalue("cl_queue")
+        solve_on_device(queue, data, plan.mask()[:, 0], plan.known_rows, spectra, options, callback=record)
+    assert len(worst) == 1000
+    assert np.all(np.isfinite(worst)) and max(worst) < 3.0

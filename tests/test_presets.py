@@ -13,9 +13,10 @@ from lfcl.synthetic import make_scene
 
 def test_presets_order_and_ratio():
     for scales in (1, 2, 3, 4, 5, 6):
-        fast, balanced, best = (preset_iterations(q, "dore", scales) for q in ("fast", "balanced", "best"))
-        assert fast < balanced < best
-        assert best >= 5 * fast  # the "fast at least 5x faster than best", in iterations
+        for guided in (False, True):
+            fast, balanced, best = (preset_iterations(q, "dore", scales, guided) for q in ("fast", "balanced", "best"))
+            assert fast < balanced < best
+            assert best >= 5 * fast  # the "fast at least 5x faster than best", in iterations
     # more scales, more iterations (the frame's finer shears take longer to fill in)
     best = [preset_iterations("best", "dore", j) for j in (2, 3, 4)]
     assert best[2] > best[1] > best[0]
@@ -37,10 +38,12 @@ def inputs():
 
 
 @pytest.mark.parametrize("quality", QUALITIES)
-def test_quality_sets_iterations_from_the_frame(inputs, quality):
-    info = lfcl.reconstruct_with_info(inputs, 2, disparity=(0, 6), quality=quality, backend="numpy")
-    assert info.quality == quality
-    assert info.options.iterations == preset_iterations(quality, "dore", info.plan.scales)
+@pytest.mark.parametrize("guide", ["dibr", "none"])
+def test_quality_sets_iterations_from_the_frame(inputs, quality, guide):
+    info = lfcl.reconstruct_with_info(inputs, 2, disparity=(0, 6), quality=quality, guide=guide, backend="numpy")
+    assert info.quality == quality and info.details["guided"] == (guide == "dibr")
+    assert info.options.iterations == preset_iterations(quality, "dore", info.plan.scales, guided=guide == "dibr")
+    assert info.options.lambda_max == (0.5 if guide == "dibr" else 2.0)
 
 
 def test_explicit_iterations_override_the_preset(inputs):
@@ -65,4 +68,5 @@ def test_cli_quality_flag_reaches_the_manifest(tmp_path, inputs):
                  "--backend", "numpy", "--quiet"]) == 0
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["parameters"]["quality"] == "fast"
-    assert manifest["parameters"]["iterations"] == preset_iterations("fast", "dore", manifest["frame"]["scales"])
+    assert manifest["parameters"]["guide"] == "dibr"
+    assert manifest["parameters"]["iterations"] == preset_iterations("fast", "dore", manifest["frame"]["scales"], True)

@@ -1,0 +1,117 @@
+"""Every knob of a reconstruction, validated in one place (the API, the CLI and the manifest
+use this), and the names of their choices (the CLI takes its ``choices`` from here).
+
+``None`` for ``iterations``, ``lambda_max`` and ``shear`` means "from the preset"
+(:mod:`lfcl.presets`); :meth:`Options.resolved` fills them in once the frame is known.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from .epi import SHEAR_METHODS as SHEARS
+from .guide import GuideOptions
+
+__all__ = [
+    "Options", "METHODS", "PRECISIONS", "SCHEDULES", "INITS", "SHEARS", "FFT_SIZES", "FRAMES", "DUALS", "GUIDES",
+]
+
+METHODS = ("dore", "iht")
+PRECISIONS = ("float32", "float64")
+SCHEDULES = ("linear", "exponential")
+INITS = ("interp", "lowpass")
+FFT_SIZES = ("smooth", "pow2")
+FRAMES = ("authors", "tight")
+DUALS = ("stabilised", "authors")
+GUIDES = ("dibr", "none")
+
+
+def _choice(name: str, value: Any, choices: tuple) -> None:
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(map(str, choices))}, got {value!r}")
+
+
+def _number(name: str, value: Any, *, minimum: float | None = None, above: float | None = None,
+            integer: bool = False, optional: bool = False) -> None:
+    if value is None and optional:
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if integer and int(value) != value:
+        raise ValueError(f"{name} must be an integer, got {value!r}")
+    if minimum is not None and value < minimum:
+        raise ValueError(f"{name} must be >= {minimum:g}, got {value!r}")
+    if above is not None and not value > above:
+        raise ValueError(f"{name} must be > {above:g}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class Options:
+    """How to reconstruct (defaults: the ``balanced`` preset)."""
+
+    quality: str = "balanced"  # preset: fast | balanced | best (lfcl.presets)
+    method: str = "dore"
+    iterations: int | None = None  # None: from the preset
+    precision: str = "float32"
+    lambda_max: float | None = None  # first threshold level; None: from the preset
+    lambda_min: float = 0.02  # last threshold level
+    schedule: str = "linear"
+    tolerance: float = 0.0  # early stop (0: never)
+    init: str = "interp"  # first estimate of an unguided solve
+    shear: str | None = None  # pre/post-shear interpolation; None: from the preset
+    fft_size: str = "smooth"
+    scales: int | None = None  # frame scales J; None: the smallest the range needs
+    dense_step: int | None = None  # dense rows per gap D; None: the smallest the range needs
+    min_height: int | None = None  # force a taller EPI (the published pipeline's 256)
+    rows_per_block: int | None = None
+    memory_budget: float = 512e6  # bytes of host memory for the EPIs of one block
+    dual: str = "stabilised"  # authors' frame: stabilised dual, or "authors" as published
+    frame: str = "authors"
+    frame_density: float = 2.0  # tight frame: directions per px of disparity at the finest scale
+    luma_only: bool = False
+    guide: str | None = None  # "dibr": disparity-guided solve; None / "none": plain; preset decides if None
+    guide_options: GuideOptions = field(default_factory=GuideOptions)
+
+    def __post_init__(self):
+        from .presets import QUALITIES
+
+        _choice("quality", self.quality, QUALITIES)
+        _choice("method", self.method, METHODS)
+        _choice("precision", self.precision, PRECISIONS)
+        _choice("schedule", self.schedule, SCHEDULES)
+        _choice("init", self.init, INITS)
+        if self.shear is not None:
+            _choice("shear", self.shear, SHEARS)
+        _choice("fft_size", self.fft_size, FFT_SIZES)
+        _choice("dual", self.dual, DUALS)
+        _choice("frame", self.frame, FRAMES)
+        if self.guide is not None:
+            _choice("guide", self.guide, GUIDES)
+        _number("iterations", self.iterations, minimum=1, integer=True, optional=True)
+        _number("lambda_max", self.lambda_max, above=0, optional=True)
+        _number("lambda_min", self.lambda_min, above=0)
+        _number("tolerance", self.tolerance, minimum=0)
+        _number("scales", self.scales, minimum=1, integer=True, optional=True)
+        _number("dense_step", self.dense_step, minimum=1, integer=True, optional=True)
+        _number("min_height", self.min_height, minimum=1, integer=True, optional=True)
+        _number("rows_per_block", self.rows_per_block, minimum=1, integer=True, optional=True)
+        _number("memory_budget", self.memory_budget, above=0)
+        _number("frame_density", self.frame_density, above=0)
+        if not isinstance(self.guide_options, GuideOptions):
+            raise ValueError("guide_options must be a lfcl.guide.GuideOptions, "
+                             f"got {type(self.guide_options).__name__}")
+
+    def replace(self, **changes) -> Options:
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def guided(self) -> bool:
+        return self.guide == "dibr"
+
+    def describe(self) -> dict:
+        """The options as plain values (for the manifest)."""
+        d = dataclasses.asdict(self)
+        return d

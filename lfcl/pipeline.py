@@ -1,0 +1,177 @@
+"""The row pass: blocks of image rows -> EPIs -> solver -> dense views, one block in flight.
+
+A :class:`RowPass` is fixed by the EPI plan, the frame spectra, the solver and the
+options; it turns a band of image rows of the input views (and of their disparity maps, for
+a guided solve) into the same band of every output view.  Bands are independent (an EPI is
+one image row), so the caller chooses their order and source: the in-memory API walks the
+image top to bottom (:func:`run_blocks`), the streaming and distributed paths feed bands read
+from files.  While the solver works on one block (a device queue or NumPy in a worker
+thread), the host prepares the next one and finishes the previous one.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from .epi import EPIPlan, sample_rows
+from .guide import GuideOptions, render_dense
+from .shearlets import FrameSpectra
+
+__all__ = ["RowPass", "Block", "run_blocks", "to_float", "from_float", "RGB_TO_YCC", "YCC_TO_RGB"]
+
+# BT.601 full-range luma/chroma (an orthogonal-enough basis that Y carries most of the detail)
+RGB_TO_YCC = np.array([[0.299, 0.587, 0.114], [-0.168736, -0.331264, 0.5], [0.5, -0.418688, -0.081312]],
+                      dtype=np.float32)
+YCC_TO_RGB = np.linalg.inv(RGB_TO_YCC.astype(np.float64)).astype(np.float32)
+
+
+def to_float(views: np.ndarray) -> np.ndarray:
+    """Pixels as float32: integers scaled to [0, 1] by their type's peak, floats as they are."""
+    if views.dtype.kind in "ui":
+        return views.astype(np.float32) / np.float32(np.iinfo(views.dtype).max)
+    return views.astype(np.float32)
+
+
+def from_float(x: np.ndarray, dtype: np.dtype) -> np.ndarray:
+    """The inverse of :func:`to_float`, rounded and clipped for integer types."""
+    if dtype.kind in "ui":
+        info = np.iinfo(dtype)
+        return np.clip(np.rint(x * np.float64(info.max)), info.min, info.max).astype(dtype)
+    return x.astype(dtype)
+
+
+@dataclass
+class Block:
+    """A band of image rows on its way through the solver."""
+
+    y0: int
+    y1: int
+    rows: np.ndarray  # the inputs' rows as EPIs' known rows, (b c, n, W), float32
+    lo: np.ndarray  # per-EPI normalisation (b c, 1, 1)
+    hi: np.ndarray
+    span: np.ndarray
+    data: np.ndarray  # normalised, pre-sheared, padded EPIs (b c, H, W)
+    guidance: tuple[np.ndarray, np.ndarray] | None = None  # (values, weights) EPIs
+    render: tuple[np.ndarray, np.ndarray] | None = None  # (views, confidence) of the output views
+
+
+class RowPass:
+    """Bands of input rows -> bands of the dense row of views (see the module docstring).
+
+    ``solver`` has ``solve(data, spectra, guide) -> solved``; ``chroma_solver`` (luma-only
+    mode) solves the Cb / Cr EPIs.  ``data_range`` (per channel) scales the guide's photo-consistency.
+    """
+
+    def __init__(self, plan: EPIPlan, spectra: FrameSpectra, solver, *, channels: int, guide: GuideOptions | None,
+                 luma_only: bool = False, chroma_solver=None, data_range: float | np.ndarray = 1.0,
+                 sigma: float | None = None):
+        self.plan = plan
+        self.spectra = spectra
+        self.solver = solver
+        self.chroma_solver = chroma_solver
+        self.channels = channels
+        self.guide = guide
+        self.luma_only = luma_only
+        self.data_range = data_range
+        self.sigma = sigma  # the guide's photo-consistency scale for every band (guide.consistency_sigma)
+        self.pre = plan.pre_shear_positions()
+        self.post = plan.post_shear_positions()
+        self.dense_pos = plan.dense_shear_positions()
+
+    # -- host side --------------------------------------------------------------------------
+    def prepare(self, y0: int, y1: int, floats: np.ndarray, maps: np.ndarray | None = None) -> Block:
+        """Rows y0:y1 of the float views (n, y1 - y0, W, C) (and their maps (n, y1 - y0, W))
+        -> normalised, pre-sheared, padded EPIs (b c of them) and, guided, their guidance."""
+        plan, c = self.plan, self.channels
+        n, b, w = floats.shape[0], y1 - y0, plan.width
+        if self.luma_only:  # solve in Y Cb Cr: Y with the full iterations, Cb and Cr with a fifth
+            floats = floats @ RGB_TO_YCC.T
+        rows = floats.transpose(1, 3, 0, 2).reshape(b * c, n, w)
+        sheared = sample_rows(rows, self.pre, plan.shear)
+        lo = sheared.min(axis=(1, 2))[:, None, None]
+        hi = sheared.max(axis=(1, 2))[:, None, None]
+        span = np.where(hi > lo, hi - lo, 1.0).astype(np.float32)
+        data = np.zeros((len(rows), plan.epi_height, plan.epi_width), dtype=np.float32)
+        data[:, plan.known_rows] = (sheared - lo) / span
+        block = Block(y0, y1, rows, lo, hi, span, data)
+        if self.guide is None:
+            return block
+        if maps is None:
+            raise ValueError("a guided row pass needs the disparity maps of the band")
+        values, conf = render_dense(floats, maps, plan.dense_step, self.guide, self.data_range, self.sigma)
+        nd = plan.dense_rows
+        vrows = values.transpose(1, 3, 0, 2).reshape(b * c, nd, w)
+        crows = np.repeat(conf.transpose(1, 0, 2)[:, None], c, axis=1).reshape(b * c, nd, w)
+        gv = np.empty_like(data)
+        gw = np.zeros_like(data)
+        band = slice(plan.top, plan.top + nd)
+        gv[:, band] = (sample_rows(vrows, self.dense_pos, plan.shear) - lo) / span
+        gw[:, band] = sample_rows(crows, self.dense_pos, "linear")
+        gv[:, : plan.top] = gv[:, plan.top : plan.top + 1]  # padding rows: the nearest dense row
+        gv[:, plan.top + nd :] = gv[:, plan.top + nd - 1 : plan.top + nd]
+        block.guidance = (gv, gw)
+        if self.guide.keep > 0:  # the render of the output views, kept where it is photo-consistent
+            block.render = (values[plan.output_rows], conf[plan.output_rows])
+        return block
+
+    def finish(self, block: Block, solved: np.ndarray) -> np.ndarray:
+        """Solved EPIs -> the band of every output view, float (views, b, W, C); the inputs'
+        rows are the inputs' own (the caller pastes the captured views back in their dtype)."""
+        plan, c = self.plan, self.channels
+        b = block.y1 - block.y0
+        dense = solved[:, plan.top + plan.output_rows].astype(np.float32) * block.span + block.lo
+        result = sample_rows(dense, self.post, plan.shear)
+        if block.render is not None and self.guide is not None:  # (b c, views, W) like result
+            values, conf = block.render
+            values = values.transpose(1, 3, 0, 2).reshape(result.shape)
+            keep = np.repeat(conf.transpose(1, 0, 2)[:, None], c, axis=1).reshape(result.shape) * self.guide.keep
+            result = keep * values + (1 - keep) * result
+        np.clip(result, block.lo, block.hi, out=result)
+        result[:, :: plan.rate] = block.rows
+        result = result.reshape(b, c, plan.output_views, plan.width).transpose(2, 0, 3, 1)
+        if self.luma_only:
+            result = result @ YCC_TO_RGB.T
+        return result
+
+    # -- device side (runs in the worker thread) --------------------------------------------
+    def solve(self, block: Block) -> np.ndarray:
+        if self.chroma_solver is None:
+            return self.solver.solve(block.data, self.spectra, block.guidance)
+        solved = np.empty_like(block.data)  # EPIs ordered (row, channel): Y, Cb, Cr, Y, ...
+        luma = np.zeros(len(block.data), dtype=bool)
+        luma[:: self.channels] = True
+        for sel, which in ((luma, self.solver), (~luma, self.chroma_solver)):
+            g = None if block.guidance is None else tuple(np.ascontiguousarray(a[sel]) for a in block.guidance)
+            solved[sel] = which.solve(np.ascontiguousarray(block.data[sel]), self.spectra, g)
+        return solved
+
+
+def run_blocks(row_pass: RowPass, bands: Iterable[tuple[int, int]], load: Callable[[int, int], tuple],
+               store: Callable[[int, int, np.ndarray], None]) -> float:
+    """Solve every band (y0, y1): ``load(y0, y1)`` gives (floats, maps) for it, ``store(y0, y1,
+    views)`` takes the finished band.  One block is solved in a worker thread while this thread
+    prepares the next and finishes the previous one.  Returns the seconds spent waiting on solves."""
+    waited = 0.0
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        pending = None
+        for band in list(bands) + [None]:
+            job = None
+            if band is not None:
+                floats, maps = load(*band)
+                job = row_pass.prepare(band[0], band[1], floats, maps)
+            if pending is not None:
+                done, future = pending
+                t0 = time.perf_counter()
+                solved = future.result()
+                waited += time.perf_counter() - t0
+                pending = (job, pool.submit(row_pass.solve, job)) if job is not None else None
+                job = None
+                store(done.y0, done.y1, row_pass.finish(done, solved))
+            if job is not None:
+                pending = (job, pool.submit(row_pass.solve, job))
+    return waited
