@@ -9,8 +9,6 @@ up to ~1e-2); the bulk agrees to 1e-4.  We require max |diff| < 0.03, the 99.9th
 
 import numpy as np
 import pytest
-from conftest import shared_path
-from test_reference import epi_problem  # noqa: F401 (fixture)
 
 import lfcl
 from lfcl.engine import solve_on_device
@@ -31,7 +29,7 @@ def _precisions(queue):
 @pytest.mark.parametrize("options", [SolverOptions(iterations=20), SolverOptions(method="iht", iterations=15)],
                          ids=["dore", "iht"])
 @pytest.mark.parametrize("count", [1, 3, 6])
-def test_engine_reproduces_the_reference_solver(cl_queue, epi_problem, options, count):  # noqa: F811
+def test_engine_reproduces_the_reference_solver(cl_queue, epi_problem, options, count):
     data, mask, spectra, truth, plan, sl = epi_problem
     data = data[:count]
     for precision in _precisions(cl_queue):
@@ -63,8 +61,8 @@ def test_opencl_backend_matches_numpy_on_a_synthetic_scene(cl_queue):
         assert np.abs(a - b).max() < (1e-6 if precision == "float64" else 0.03)
 
 
-def test_opencl_backend_matches_numpy_on_a_real_band(cl_queue):
-    full = read_folder(shared_path("data", "hci_backgammon_row4")).views[:, 300:304]
+def test_opencl_backend_matches_numpy_on_a_real_band(cl_queue, shared):
+    full = read_folder(shared("data", "hci_backgammon_row4")).views[:, 300:304]
     inputs = full[::2]
     kw = dict(disparity=(-3.1, 1.06), iterations=15)
     a = lfcl.reconstruct(inputs, 2, backend="numpy", **kw)
@@ -130,7 +128,7 @@ def test_no_opencl_platform_gives_install_advice(monkeypatch, capsys):
     assert info.backend == "numpy"
 
 
-def test_engine_stop_rule_matches_the_reference(cl_queue, epi_problem):  # noqa: F811
+def test_engine_stop_rule_matches_the_reference(cl_queue, epi_problem):
     from lfcl.device import has_fp64
     from lfcl.reference import StopRule
 
@@ -151,7 +149,7 @@ def test_engine_stop_rule_matches_the_reference(cl_queue, epi_problem):  # noqa:
     assert len(dev) == len(ref) < 200
 
 
-def test_guided_engine_reproduces_the_guided_reference(cl_queue, epi_problem):  # noqa: F811
+def test_guided_engine_reproduces_the_guided_reference(cl_queue, epi_problem):
     """Per-pixel data weights (a guide) on the device: the same iteration as the reference."""
     data, mask, spectra, truth, plan, sl = epi_problem
     rng = np.random.default_rng(3)

@@ -50,6 +50,7 @@ def test_one_pixel_high_and_4096_wide_views():
     assert np.abs(out[1] - scene.render(0.5)).mean() < 0.05  # 2 views, 1 row: little to go on, but sane
 
 
+@pytest.mark.slow  # builds the J = 6 frame (about 20 s on a cold cache)
 def test_zero_disparity_exact_limit_and_beyond():
     views = _views(height=1, width=64, n=2, disparities=(0.0,))
     out0 = lfcl.reconstruct_with_info(views, 2, disparity=(0, 0))
@@ -75,31 +76,37 @@ def test_two_views_and_rate_one():
     np.testing.assert_array_equal(lfcl.reconstruct(views, 1, disparity=(0, 1)), views)
 
 
-@pytest.mark.parametrize("backend", ["numpy", "opencl"])
-def test_a_thousand_dore_iterations_stay_bounded(backend, request):
-    """No divergence: the iterate itself (not the clipped output) stays within a small factor
-    of the data range for 1000 iterations at the lowest thresholds, no NaN."""
+def _stability_problem():
     from lfcl.epi import plan_epis, sample_rows
     from lfcl.shearlets import frame_spectra
 
     views = _views(height=1, width=40, n=3, disparities=(0.0, 2.0))[..., :1]
     plan = plan_epis(3, 40, 2, 0, 2)
-    rows = views[:, 0, :, 0][None]
     data = np.zeros((2, plan.epi_height, plan.epi_width), np.float32)
-    data[:, plan.known_rows] = sample_rows(rows, plan.pre_shear_positions())
-    spectra = frame_spectra(plan.scales, (plan.epi_height, plan.epi_width))
-    worst = []
+    data[:, plan.known_rows] = sample_rows(views[:, 0, :, 0][None], plan.pre_shear_positions())
+    return data, plan, frame_spectra(plan.scales, (plan.epi_height, plan.epi_width))
 
-    def record(i, f):
-        worst.append(float(np.abs(f).max()))
 
-    options = SolverOptions(iterations=1000)
-    if backend == "numpy":
-        solve(data, plan.mask(), spectra, options, callback=record)
-    else:
-        from lfcl.engine import solve_on_device
-
-        queue = request.getfixturevalue("cl_queue")
-        solve_on_device(queue, data, plan.mask()[:, 0], plan.known_rows, spectra, options, callback=record)
+def _assert_bounded(worst):
     assert len(worst) == 1000
     assert np.all(np.isfinite(worst)) and max(worst) < 3.0
+
+
+def test_a_thousand_dore_iterations_stay_bounded():
+    """No divergence: the iterate itself (not the clipped output) stays within a small factor
+    of the data range for 1000 iterations down to the lowest thresholds, no NaN."""
+    data, plan, spectra = _stability_problem()
+    worst = []
+    solve(data, plan.mask(), spectra, SolverOptions(iterations=1000),
+          callback=lambda i, f: worst.append(float(np.abs(f).max())))
+    _assert_bounded(worst)
+
+
+def test_a_thousand_dore_iterations_stay_bounded_on_the_device(cl_queue):
+    from lfcl.engine import solve_on_device
+
+    data, plan, spectra = _stability_problem()
+    worst = []
+    solve_on_device(cl_queue, data, plan.mask()[:, 0], plan.known_rows, spectra, SolverOptions(iterations=1000),
+                    callback=lambda i, f: worst.append(float(np.abs(f).max())))
+    _assert_bounded(worst)

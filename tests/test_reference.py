@@ -1,30 +1,7 @@
 import numpy as np
 import pytest
 
-from lfcl.epi import plan_epis, sample_rows
 from lfcl.reference import SolverOptions, StopRule, solve, threshold_levels
-from lfcl.shearlets import frame_spectra
-from lfcl.synthetic import make_scene
-
-
-@pytest.fixture(scope="module")
-def epi_problem():
-    """Pre-sheared EPIs of a 3-layer synthetic scene (disparities 0..3 px between inputs, D = 4)."""
-    scene = make_scene(height=6, width=96, disparities=(0.0, 1.5, 3.0), channels=1, seed=2)
-    rate = 4
-    truth_views = scene.views(np.arange(0, 4 + 1e-9, 1 / rate))  # dense row, 17 views
-    plan = plan_epis(5, 96, rate, 0.0, 3.0)
-    assert plan.dense_step == 4
-    rows = truth_views[:, :, :, 0].transpose(1, 0, 2)  # (H, views, W): one EPI per image row
-    dense = sample_rows(rows, np.repeat(plan.pre_shear_positions()[:1], len(truth_views), 0))
-    truth = np.zeros((rows.shape[0], plan.epi_height, plan.epi_width), np.float32)
-    truth[:, plan.top : plan.top + plan.dense_rows] = dense
-    mask = plan.mask()
-    data = truth * mask
-    spectra = frame_spectra(plan.scales, (plan.epi_height, plan.epi_width))
-    centre = plan.epi_width // 2
-    sl = (slice(None), slice(plan.top, plan.top + plan.dense_rows), slice(centre - 40, centre + 40))
-    return data, mask, spectra, truth, plan, sl
 
 
 def _psnr(a, b):

@@ -1,12 +1,11 @@
 import numpy as np
 import pytest
-from conftest import shared_path
 
 from lfcl.shearlets import build_frame, frame_spectra, kernel_size
 
 
-def test_reproduces_the_authors_stored_j3_system():
-    ref = np.load(shared_path("reference", "st_63_63_3.npz"))
+def test_reproduces_the_authors_stored_j3_system(shared):
+    ref = np.load(shared("reference", "st_63_63_3.npz"))
     frame = build_frame(3)
     # stored ifftshifted (centre at [0, 0]), (kSize, kSize, K)
     dec = np.fft.ifftshift(frame.dec, axes=(1, 2))
