@@ -134,7 +134,7 @@ def _rows_per_block(plan: EPIPlan, channels: int, budget_bytes: float, arrays_pe
     return max(1, int(budget_bytes // (per_epi * channels)))
 
 
-def _disparity_maps(arr: np.ndarray, drange: tuple[float, float], given: Any) -> np.ndarray:
+def _disparity_maps(arr: np.ndarray, drange: tuple[float, float], given: Any, refine: bool = False) -> np.ndarray:
     n, h, w, _ = arr.shape
     if given is not None:
         maps = np.asarray(given, dtype=np.float32)
@@ -146,7 +146,12 @@ def _disparity_maps(arr: np.ndarray, drange: tuple[float, float], given: Any) ->
     from .disparity import disparity_maps
 
     search = int(math.ceil(max(abs(drange[0]), abs(drange[1])))) + 2
-    return disparity_maps(arr, max_disparity=search).astype(np.float32)
+    # each channel on its own range, so HDR channels of any magnitude count alike
+    floats = to_float(arr)
+    lo = floats.min(axis=(0, 1, 2))
+    span = floats.max(axis=(0, 1, 2)) - lo
+    return disparity_maps((floats - lo) / np.where(span > 0, span, 1.0), max_disparity=search,
+                          refine=refine).astype(np.float32)
 
 
 def reconstruct_with_info(
@@ -200,7 +205,7 @@ def reconstruct_with_info(
 
     spectra = plan_spectra(plan, settings.frame, settings.frame_density, settings.dual)
     floats = to_float(arr)
-    maps = _disparity_maps(arr, drange, disparity_maps) if guided else None
+    maps = _disparity_maps(arr, drange, disparity_maps, settings.guide_options.refine_maps) if guided else None
     chroma_solver = None
     if settings.luma_only:  # chroma: a fifth of the iterations (interpolation alone lost 7 dB on Backgammon x2)
         chroma = dataclasses.replace(options_, iterations=max(3, options_.iterations // 5))

@@ -25,16 +25,11 @@ def _box(x: np.ndarray, radius: int) -> np.ndarray:
 
 
 def _gray(views: np.ndarray) -> np.ndarray:
-    """Grey views in [0, 1]: each channel normalised by its own range, then averaged (so HDR
-    channels of any magnitude count alike)."""
     v = np.asarray(views, dtype=np.float32)
-    if v.ndim == 3:
-        v = v[..., None]
-    lo = v.min(axis=(0, 1, 2))
-    span = v.max(axis=(0, 1, 2)) - lo
-    g = ((v - lo) / np.where(span > 0, span, 1.0)).mean(axis=-1)
-    lo2, hi2 = float(g.min()), float(g.max())
-    return (g - lo2) / (hi2 - lo2) if hi2 > lo2 else np.zeros_like(g)
+    if v.ndim == 4:
+        v = v.mean(axis=-1)
+    lo, hi = float(v.min()), float(v.max())
+    return (v - lo) / (hi - lo) if hi > lo else np.zeros_like(v)
 
 
 def match_disparity(a: np.ndarray, b: np.ndarray, search: int, radius: int = 4):
@@ -133,12 +128,40 @@ def _fill_rows(d: np.ndarray, ok: np.ndarray) -> np.ndarray:
     return filled
 
 
-def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radius: int = 4) -> np.ndarray:
+def refine_disparity(a: np.ndarray, b: np.ndarray, d: np.ndarray, radius: int = 4, iterations: int = 3) -> np.ndarray:
+    """Sub-pixel refinement of a disparity map, a(x) ~ b(x - d(x)), by Gauss-Newton steps on
+    the windowed squared difference (Lucas-Kanade along x), b sampled with Lanczos-6.
+
+    The parabola through three SAD costs is biased toward whole pixels ("pixel locking"):
+    one broadband layer at 2.33 px came out at 2.18 px (measured), which a depth-based
+    render of fine texture pays for dearly; refined, 2.33.
+    """
+    from .epi import sample_rows
+
+    x = np.arange(a.shape[1], dtype=np.float64)[None, :]
+    d = d.astype(np.float64).copy()
+    eps = 0.1  # the derivative of the Lanczos interpolant (a central difference of pixels is
+    for _ in range(iterations):  # 10x too small at 0.45 cycles/px, and the steps overshoot)
+        pos = x - d
+        warped = sample_rows(b, pos, "lanczos6")
+        slope = (sample_rows(b, pos + eps, "lanczos6") - sample_rows(b, pos - eps, "lanczos6")) / (2 * eps)
+        residual = a - warped  # d(a - b(x - d)) / dd = b'(x - d)
+        num = _box(residual * slope, radius)
+        den = _box(slope * slope, radius)
+        step = np.where(den > 1e-9, -num / np.maximum(den, 1e-9), 0.0)
+        d += np.clip(step, -0.5, 0.5)
+    return d
+
+
+def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radius: int = 4,
+                   refine: bool = False) -> np.ndarray:
     """Per-view, per-pixel disparity (n, H, W) in px between consecutive views, for DIBR.
 
     Each view is matched with its right neighbour (the last with its left one, sign
-    flipped), left-right checked; unconfident pixels are filled along the row from the
-    background side.  A block matcher: edges are fattened by about ``radius`` px.
+    flipped), left-right checked, optionally (``refine``) refined to sub-pixel accuracy where
+    trusted (:func:`refine_disparity`, at most 0.5 px); unconfident pixels are filled along
+    the row from the background side.  A block matcher: edges are fattened by about
+    ``radius`` px.
     """
     gray = _gray(views)
     n, h, w = gray.shape
@@ -151,6 +174,9 @@ def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radiu
         d, ok = match_disparity(gray[i], gray[j], search, radius)
         d_back, _ = match_disparity(gray[j], gray[i], search, radius)
         ok &= _consistent(d, d_back)
+        if refine:
+            refined = refine_disparity(gray[i], gray[j], d, radius)
+            d = np.where(ok, np.clip(refined, d - 0.5, d + 0.5), d)  # only where the match is trusted
         maps[i] = sign * _fill_rows(d, ok)
     return maps
 

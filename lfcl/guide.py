@@ -41,6 +41,7 @@ class GuideOptions:
     single: float = 0.0  # weight of pixels only one input sees
     strength: float = 1.0  # overall factor on the weights
     keep: float = 1.0  # output = keep c render + (1 - keep c) solved on the synthesised views
+    refine_maps: bool = False  # sub-pixel refinement of the estimated maps (lfcl.disparity.refine_disparity)
 
 
 def noise_level(floats: np.ndarray) -> float:

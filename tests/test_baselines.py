@@ -67,3 +67,20 @@ def test_propagated_constant_map_stays_constant():
     maps = propagate_disparity(center, 1, 3)
     assert maps.shape == (3, 4, 20)
     np.testing.assert_allclose(maps, 1.0)
+
+
+def test_sub_pixel_refinement_removes_pixel_locking():
+    """The parabola through SAD costs pulls fractional disparities toward whole pixels; the
+    Gauss-Newton refinement recovers them (one broadband layer, exact sub-pixel shifts)."""
+    rng = np.random.default_rng(0)
+    f = rng.uniform(0.01, 0.45, 40)
+    ph = rng.uniform(0, 2 * np.pi, 40)
+    x = np.arange(160)
+    for d in (1.2, 2.33, 2.67):
+        views = np.stack([0.5 + 0.02 * np.cos(2 * np.pi * f[:, None] * (x + i * d) + ph[:, None]).sum(0)
+                          for i in range(3)])[:, None].repeat(8, axis=1)
+        plain = disparity_maps(views, max_disparity=6)
+        refined = disparity_maps(views, max_disparity=6, refine=True)
+        inner = (slice(None), slice(None), slice(12, -12))
+        assert np.median(np.abs(refined[inner] - d)) < 0.02
+        assert np.median(np.abs(refined[inner] - d)) < np.median(np.abs(plain[inner] - d))

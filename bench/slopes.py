@@ -1,0 +1,122 @@
+"""PSNR against the disparity of the scene: does quality depend on where a disparity falls?
+
+One unoccluded fronto-parallel layer with an exactly shiftable texture (a sum of sinusoids:
+"broadband", flat to 0.45 cycles/px; "natural", amplitude ~ 1/f) is seen by n views at rate R;
+its disparity d sweeps the given range 0 .. D px between inputs (D = R dense rows per gap, so
+the frame needs J = log2 D scales) in small steps; each point is the mean PSNR of the left-out
+views (a border of D px cropped: content that enters the field of view between inputs).
+Variants, all through lfcl.reconstruct with the range 0 .. D given:
+
+* "published frame, unguided": the authors' frame, today's unguided solve (balanced preset);
+* "tight frame, unguided": lfcl's tight frame (lfcl/tightframe.py), density 2;
+* "guided (default)": the default, disparity-guided solve.
+
+    python bench/slopes.py                     # D = 4, 8, 16, 32; both textures
+    python bench/slopes.py --steps 8 --dense 4,8 --textures broadband
+
+Output: bench/out/slopes.json and docs/slopes.png (one panel per D and texture).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import lfcl  # noqa: E402
+from lfcl.metrics import psnr  # noqa: E402
+
+VARIANTS = {
+    "published frame, unguided": dict(guide="none", frame="authors"),
+    "tight frame, unguided": dict(guide="none", frame="tight", frame_density=2.0),
+    "guided (default)": dict(),
+}
+
+
+def texture_views(d: float, n: int, rate: int, kind: str, rows: int = 8, width: int = 160, seed: int = 0):
+    """Views (views, rows, width) in [0, 1] of one layer at disparity d px between inputs."""
+    rng = np.random.default_rng(seed)
+    pos = np.arange((n - 1) * rate + 1) / rate
+    x = np.arange(width)[None, :]
+    out = np.zeros((len(pos), rows, width))
+    for r in range(rows):
+        f = rng.uniform(0.01, 0.45, 40)
+        a = rng.uniform(0.5, 1.0, 40) * (0.05 / f if kind == "natural" else 1.0)
+        a /= np.sqrt((a**2).sum() / 2) * 4  # standard deviation 1/8: mostly within [0.1, 0.9]
+        ph = rng.uniform(0, 2 * np.pi, 40)
+        for k, p in enumerate(pos):
+            out[k, r] = 0.5 + (a[:, None] * np.cos(2 * np.pi * f[:, None] * (x + p * d) + ph[:, None])).sum(0)
+    return out.astype(np.float32)
+
+
+def sweep(dense: int, kind: str, steps: float, n: int) -> dict:
+    rate = dense
+    ds = np.round(np.arange(0, dense + 1e-9, 1.0 / steps), 4)
+    border = dense
+    result = {"dense_step": dense, "texture": kind, "disparities": ds.tolist(), "inputs": n, "psnr": {}, "seconds": {}}
+    for name, opts in VARIANTS.items():
+        values, t0 = [], time.perf_counter()
+        for d in ds:
+            truth = texture_views(float(d), n, rate, kind)
+            out = lfcl.reconstruct(truth[::rate], rate, disparity=(0, dense), **opts)
+            values.append(float(np.mean([psnr(out[k][:, border:-border], truth[k][:, border:-border], 1.0)
+                                         for k in range(len(truth)) if k % rate])))
+        result["psnr"][name] = values
+        result["seconds"][name] = round(time.perf_counter() - t0, 2)
+        v = np.array(values)
+        whole = v[np.isclose(ds, np.round(ds))]
+        print(f"D={dense:2d} {kind:9s} {name:28s} mean {v.mean():6.2f}  min {v.min():6.2f}  max {v.max():6.2f}  "
+              f"spread {v.max() - v.min():5.2f}  whole-px mean {whole.mean():6.2f}  ({time.perf_counter() - t0:.0f} s)",
+              flush=True)
+    return result
+
+
+def figure(results: list[dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(results), figsize=(3.6 * len(results), 3.2), squeeze=False)
+    for ax, r in zip(axes[0], results):
+        for name, values in r["psnr"].items():
+            ax.plot(r["disparities"], values, ".-", lw=1, ms=3, label=name)
+        ax.set_title(f"D = {r['dense_step']}, {r['texture']} texture", fontsize=8)
+        ax.set_xlabel("disparity between inputs (px)", fontsize=8)
+        ax.set_ylabel("PSNR left-out views (dB)", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[0][0].legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--dense", default="4,8,16,32", help="dense rows per gap D (= the rate), comma-separated")
+    ap.add_argument("--textures", default="broadband,natural")
+    ap.add_argument("--steps", type=int, default=3, help="disparities per px for D <= 8 (above: 25 points in all)")
+    ap.add_argument("--inputs", type=int, default=3)
+    args = ap.parse_args(argv)
+    out_dir = ROOT / "bench" / "out"
+    out_dir.mkdir(parents=True, exist_ok=True)
+    results = []
+    for dense in map(int, args.dense.split(",")):
+        steps = args.steps if dense <= 8 else 24 / dense  # points per px: 25 points over the range above D = 8
+        for kind in args.textures.split(","):
+            results.append(sweep(dense, kind, steps, args.inputs))
+            (out_dir / "slopes.json").write_text(json.dumps(results, indent=1))
+    figure(results, ROOT / "docs" / "slopes.png")
+    print(f"wrote {out_dir / 'slopes.json'} and docs/slopes.png", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
