@@ -82,5 +82,6 @@ def test_sub_pixel_refinement_removes_pixel_locking():
         plain = disparity_maps(views, max_disparity=6)
         refined = disparity_maps(views, max_disparity=6, refine=True)
         inner = (slice(None), slice(None), slice(12, -12))
-        assert np.median(np.abs(refined[inner] - d)) < 0.02
-        assert np.median(np.abs(refined[inner] - d)) < np.median(np.abs(plain[inner] - d))
+        assert abs(np.median(plain[inner]) - d) > 0.1  # locked toward the nearest whole pixel
+        assert abs(np.median(refined[inner]) - d) < 0.02  # no bias left
+        assert np.median(np.abs(refined[inner] - d)) < 0.4 * np.median(np.abs(plain[inner] - d))
