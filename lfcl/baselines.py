@@ -23,7 +23,7 @@ import numpy as np
 
 from .epi import sample_rows
 
-__all__ = ["blend", "dibr", "warp_pair", "WarpedPair", "forward_warp", "fill_holes"]
+__all__ = ["blend", "dibr", "blend_grid", "dibr_grid", "warp_pair", "WarpedPair", "forward_warp", "fill_holes"]
 
 
 def _dense_row(views: np.ndarray, rate: int, between) -> np.ndarray:
@@ -179,3 +179,29 @@ def dibr(views: np.ndarray, rate: int, disparities: np.ndarray) -> np.ndarray:
         raise ValueError(f"disparities must have shape {views.shape[:3]}, got {disparities.shape}")
     floats = views.astype(np.float64)
     return _dense_row(views, rate, lambda i, t: warp_pair(floats, disparities, i, t).blend()[0])
+
+
+def _grid_passes(views: np.ndarray, rates: tuple[int, int], row_fn) -> np.ndarray:
+    """Apply a row method to every row of a (r, c, H, W[, C]) grid, then to every column of
+    the result (images transposed, so vertical parallax is horizontal)."""
+    ry, rx = rates
+    rows = np.stack([row_fn(row, rx) for row in views]) if rx > 1 else views
+    if ry == 1:
+        return rows
+    cols = [np.swapaxes(row_fn(np.swapaxes(rows[:, j], 1, 2), ry), 1, 2) for j in range(rows.shape[1])]
+    return np.stack(cols, axis=1)
+
+
+def blend_grid(views: np.ndarray, rates: tuple[int, int]) -> np.ndarray:
+    """Bilinear blending in the grid (rows, then columns, of linear blending)."""
+    return _grid_passes(np.asarray(views), rates, blend)
+
+
+def dibr_grid(views: np.ndarray, rates: tuple[int, int], max_disparity: int | None = None) -> np.ndarray:
+    """DIBR rows then columns, each pass with lfcl's per-view disparity maps estimated on it."""
+    from .disparity import disparity_maps
+
+    def row_fn(row: np.ndarray, rate: int) -> np.ndarray:
+        return dibr(row, rate, disparity_maps(row, max_disparity=max_disparity))
+
+    return _grid_passes(np.asarray(views), rates, row_fn)

@@ -53,6 +53,32 @@ def _nonnegative_int(text: str) -> int:
     return value
 
 
+def _pair(text: str, what: str) -> tuple[int, int]:
+    """'4' -> (4, 4); '2x4' -> (2, 4) (vertical x horizontal), each >= 1."""
+    parts = text.lower().split("x")
+    try:
+        values = [int(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected N or NxM for {what}, got {text!r}") from None
+    if len(values) == 1:
+        values *= 2
+    if len(values) != 2 or min(values) < 1:
+        raise argparse.ArgumentTypeError(f"expected N or NxM (integers >= 1) for {what}, got {text!r}")
+    return values[0], values[1]
+
+
+def _rates(text: str) -> tuple[int, int]:
+    return _pair(text, "--rate")
+
+
+def _every(text: str) -> tuple[int, int]:
+    return _pair(text, "--every")
+
+
+def _grid(text: str) -> tuple[int, int]:
+    return _pair(text, "--grid")
+
+
 def _positive_float(text: str) -> float:
     value = _finite_float(text)
     if not value > 0:
@@ -115,17 +141,26 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("reconstruct", help="synthesise the views between captured ones")
-    r.add_argument("input", help="folder with one row of rectified views (left camera first)")
+    r.add_argument("input", help="folder with one row of rectified views (left camera first), or a grid of views "
+                                 "(HCI input_CamNNN with parameters.cfg, Stanford out_YY_XX_*, numbered with --grid)")
     r.add_argument("-o", "--output", required=True,
                    help="output folder (created; must be empty or an earlier lfcl output)")
-    r.add_argument("--rate", type=_positive_int, required=True,
-                   help="output views per input gap (R - 1 new views per gap)")
+    r.add_argument("--rate", type=_rates, required=True,
+                   help="output views per input gap (R - 1 new views per gap); a grid: R both ways or RVxRH")
     r.add_argument("--disparity", nargs=2, type=_finite_float, metavar=("DMIN", "DMAX"),
                    help="disparity range in px between consecutive input views; positive = content moves toward "
                    "smaller x as the view index grows (HCI sign). Estimated when omitted")
-    r.add_argument("--every", type=_positive_int, default=1,
-                   help="use every K-th view of the folder as input (the others are ground truth for 'evaluate')")
+    r.add_argument("--disparity-v", nargs=2, type=_finite_float, metavar=("DMIN", "DMAX"),
+                   help="a grid's vertical range, px between consecutive input rows; positive = content moves "
+                        "toward smaller y as the row index grows (top row first)")
+    r.add_argument("--every", type=_every, default=(1, 1),
+                   help="use every K-th view (a grid: K both ways or KVxKH) as input; the others are ground truth "
+                        "for 'evaluate'")
+    r.add_argument("--grid", type=_grid, help="numbered files form a ROWSxCOLS grid, row-major, top row first")
+    r.add_argument("--order", choices=["rows", "columns", "mean"], default="rows",
+                   help="a grid: rows first then columns (default), the reverse, or the mean of both")
     r.add_argument("--rows", help="only image rows Y0:Y1 (a band, for quick trials)")
+    r.add_argument("--cols", help="only image columns X0:X1 (with --rows: a window, for quick trials on a grid)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_solver_options(r)
 
@@ -192,16 +227,17 @@ def _check_output_folder(out: Path, input_dir: Path) -> None:
             )
 
 
-def _parse_rows(text: str | None, height: int) -> slice:
+def _parse_rows(text: str | None, height: int, flag: str = "--rows") -> slice:
     if not text:
         return slice(0, height)
     try:
         a, b = text.split(":")
         y0, y1 = int(a or 0), int(b or height)
     except ValueError:
-        raise UserError(f"--rows {text!r}: expected Y0:Y1, e.g. 200:216") from None
+        raise UserError(f"{flag} {text!r}: expected A:B, e.g. 200:216") from None
     if not 0 <= y0 < y1 <= height:
-        raise UserError(f"--rows {text!r}: outside the image rows 0..{height}")
+        what = "image rows" if flag == "--rows" else "image columns"
+        raise UserError(f"{flag} {text!r}: outside the {what} 0..{height}")
     return slice(y0, y1)
 
 
@@ -213,16 +249,63 @@ def solver_settings(args) -> dict:
                 fft_size=args.fft_size, scales=args.scales, luma_only=args.luma_only)
 
 
+def _frame_line(result, source: str) -> str:
+    plan = result.plan
+    return (f"disparity {result.disparity[0]:+.2f} .. {result.disparity[1]:+.2f} px between input views ({source}); "
+            f"frame J={plan.scales} (K={result.details.get('frame_channels', '-')}, "
+            f"{plan.kernel_size}x{plan.kernel_size}), {plan.dense_step} dense rows per gap, "
+            f"EPI {plan.epi_height}x{plan.epi_width}; {'guided' if result.details.get('guided') else 'unguided'}, "
+            f"{result.options.iterations} {result.options.method.upper()} iterations"
+            f"{f' (quality {result.quality})' if result.quality else ''}")
+
+
+def _write_views(out_dir: Path, items, progress: bool) -> None:
+    """Write (name, pixels) pairs, each under a temporary name first (io.write_image)."""
+    from tqdm import tqdm
+
+    from .io import write_image
+
+    for name, pixels in tqdm(items, desc="writing", unit="view", file=sys.stderr, disable=not progress, leave=False):
+        write_image(out_dir / name, pixels)
+
+
+def _write_manifest(out_dir: Path, manifest: dict) -> None:
+    tmp = out_dir / f".{MANIFEST}.partial"
+    tmp.write_text(json.dumps(manifest, indent=2, default=float))
+    os.replace(tmp, out_dir / MANIFEST)
+
+
+def _start_output(out_dir: Path) -> None:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stale = out_dir / MANIFEST
+    if stale.exists():
+        stale.unlink()  # the folder is being rewritten: an old manifest would lie about it
+
+
 def cmd_reconstruct(args) -> int:
+    from .io import grid_shape
+
+    if grid_shape(Path(args.input), args.grid) is not None:
+        return cmd_reconstruct_grid(args)
+    if args.every[0] != args.every[1] or args.rate[0] != args.rate[1]:
+        raise UserError(f"{args.input}: a row of views takes one --rate and one --every (RVxRH is for grids)")
+    args.every, args.rate = args.every[1], args.rate[1]
+    if args.disparity_v is not None:
+        raise UserError("--disparity-v is for a grid of views; this folder holds one row")
+    return cmd_reconstruct_row(args)
+
+
+def cmd_reconstruct_row(args) -> int:
     from .api import reconstruct_with_info
-    from .io import hci_disparity_range, output_names, read_folder, write_image
+    from .io import hci_disparity_range, output_names, read_folder
 
     in_dir, out_dir = Path(args.input), Path(args.output)
     folder = read_folder(in_dir, every=args.every)
     _check_output_folder(out_dir, in_dir)
     views = folder.loaded()
     rows = _parse_rows(args.rows, views.shape[1])
-    views = views[:, rows]
+    cols = _parse_rows(args.cols, views.shape[2], "--cols")
+    views = views[:, rows, cols]
     disparity, source = args.disparity, "given (--disparity)"
     if disparity is None and folder.scheme in ("hci", "numbered"):
         cfg = hci_disparity_range(in_dir)
@@ -237,27 +320,12 @@ def cmd_reconstruct(args) -> int:
     if result.disparity_source == "estimated":
         source = "estimated from the input views"
     plan = result.plan
-    print(
-        f"lfcl: disparity {result.disparity[0]:+.2f} .. {result.disparity[1]:+.2f} px between input views ({source}); "
-        f"frame J={plan.scales} (K={result.details.get('frame_channels', '-')}, "
-        f"{plan.kernel_size}x{plan.kernel_size}), "
-        f"{plan.dense_step} dense rows per gap, EPI {plan.epi_height}x{plan.epi_width}; "
-        f"{'guided' if result.details.get('guided') else 'unguided'}, "
-        f"{result.options.iterations} {result.options.method.upper()} iterations"
-        f"{f' (quality {result.quality})' if result.quality else ''}",
-        file=sys.stderr,
-    )
+    print(f"lfcl: {_frame_line(result, source)}", file=sys.stderr)
     names = output_names(folder, args.rate)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    stale = out_dir / MANIFEST
-    if stale.exists():
-        stale.unlink()  # the folder is being rewritten: an old manifest would lie about it
+    _start_output(out_dir)
+    _write_views(out_dir, zip(names, result.views), progress)
     records = []
-    from tqdm import tqdm
-
-    bar = tqdm(names, desc="writing", unit="view", file=sys.stderr, disable=not progress, leave=False)
-    for k, name in enumerate(bar):
-        write_image(out_dir / name, result.views[k])
+    for k, name in enumerate(names):
         captured = k % args.rate == 0
         rec = {"file": name, "position": k / args.rate, "captured": captured}
         if captured:
@@ -268,6 +336,7 @@ def cmd_reconstruct(args) -> int:
         "input": str(in_dir.resolve()),
         "every": args.every,
         "rows": [rows.start, rows.stop],
+        "cols": [cols.start, cols.stop],
         "rate": args.rate,
         "views": records,
         "disparity": {"min": result.disparity[0], "max": result.disparity[1], "source": source,
@@ -281,14 +350,83 @@ def cmd_reconstruct(args) -> int:
         "seconds": round(result.seconds, 3),
         "details": result.details,
     }
-    tmp = out_dir / f".{MANIFEST}.partial"
-    tmp.write_text(json.dumps(manifest, indent=2, default=float))
-    os.replace(tmp, out_dir / MANIFEST)
+    _write_manifest(out_dir, manifest)
     new = sum(not r["captured"] for r in records)
     print(
         f"lfcl: wrote {len(records)} views ({new} new) to {out_dir} in {result.seconds:.1f} s on {result.device}",
         file=sys.stderr,
     )
+    return 0
+
+
+def cmd_reconstruct_grid(args) -> int:
+    from .grid import reconstruct_grid
+    from .io import grid_output_names, hci_disparity_range, read_grid
+
+    in_dir, out_dir = Path(args.input), Path(args.output)
+    folder = read_grid(in_dir, every=args.every, grid=args.grid)
+    _check_output_folder(out_dir, in_dir)
+    views = folder.loaded()
+    rows = _parse_rows(args.rows, views.shape[2])
+    cols = _parse_rows(args.cols, views.shape[3], "--cols")
+    views = views[:, :, rows, cols]
+    ey, ex = args.every
+    dh, dv = args.disparity, args.disparity_v
+    sources = ["given (--disparity)" if dh else "estimated", "given (--disparity-v)" if dv else "estimated"]
+    cfg = hci_disparity_range(in_dir) if folder.scheme == "hci" else None
+    if cfg is not None:  # HCI: one range both ways, px between neighbouring cameras
+        if dh is None:
+            dh, sources[0] = (cfg[0] * ex, cfg[1] * ex), f"parameters.cfg x {ex}"
+        if dv is None:
+            dv, sources[1] = (cfg[0] * ey, cfg[1] * ey), f"parameters.cfg x {ey}"
+    progress = not args.quiet and sys.stderr.isatty()
+    result = reconstruct_grid(views, args.rate, disparity=dh, disparity_v=dv, order=args.order,
+                              backend=args.backend, device=args.device, progress=progress, **solver_settings(args))
+    ry, rx = result.rates
+    print(f"lfcl: grid {folder.shape[0]}x{folder.shape[1]} -> {result.views.shape[0]}x{result.views.shape[1]} "
+          f"(rate {ry}x{rx}, {result.order} first); horizontal {result.disparity[0]:+.2f} .. "
+          f"{result.disparity[1]:+.2f} px ({sources[0]}), vertical {result.disparity_v[0]:+.2f} .. "
+          f"{result.disparity_v[1]:+.2f} px ({sources[1]})", file=sys.stderr)
+    names = grid_output_names(folder, (ry, rx))
+    _start_output(out_dir)
+    flat = [(names[i][j], result.views[i, j]) for i in range(len(names)) for j in range(len(names[0]))]
+    _write_views(out_dir, flat, progress)
+    records = []
+    positions = result.positions()
+    for i in range(len(names)):
+        for j in range(len(names[0])):
+            captured = i % ry == 0 and j % rx == 0
+            rec = {"file": names[i][j], "position": [float(positions[i, j, 0]), float(positions[i, j, 1])],
+                   "captured": captured}
+            if captured:
+                rec["source_file"] = folder.files[i // ry][j // rx].name
+            records.append(rec)
+    first = result.passes[0] if result.passes else None
+    manifest = {
+        "lfcl_version": __version__,
+        "input": str(in_dir.resolve()),
+        "grid": {"input_shape": list(folder.shape), "output_shape": list(result.views.shape[:2]),
+                 "full_shape": list(folder.full_shape), "order": result.order},
+        "every": [ey, ex],
+        "rows": [rows.start, rows.stop],
+        "cols": [cols.start, cols.stop],
+        "rate": [ry, rx],
+        "views": records,
+        "disparity": {"min": result.disparity[0], "max": result.disparity[1], "source": sources[0],
+                      "unit": "px between consecutive input columns, positive = content moves toward smaller x"},
+        "disparity_v": {"min": result.disparity_v[0], "max": result.disparity_v[1], "source": sources[1],
+                        "unit": "px between consecutive input rows, positive = content moves toward smaller y"},
+        "parameters": dict(first.settings.describe() if first and first.settings else {},
+                           quality=first.quality if first else None),
+        "backend": first.backend if first else None,
+        "device": first.device if first else None,
+        "passes": len(result.passes),
+        "seconds": round(result.seconds, 3),
+    }
+    _write_manifest(out_dir, manifest)
+    new = sum(not r["captured"] for r in records)
+    print(f"lfcl: wrote {len(records)} views ({new} new) to {out_dir} in {result.seconds:.1f} s"
+          f"{f' on {first.device}' if first else ''}", file=sys.stderr)
     return 0
 
 
@@ -304,35 +442,87 @@ def evaluate_folder(out_dir: Path, truth_dir: Path, border: int = 0) -> dict:
         manifest = json.loads(mpath.read_text())
     except json.JSONDecodeError as exc:
         raise UserError(f"{mpath}: not valid JSON ({exc})") from None
-    truth = read_folder(truth_dir, load=False)
-    every = int(manifest.get("every", 1))
     y0, y1 = manifest.get("rows", [0, None])
+    x0, x1 = manifest.get("cols", [0, None])
+    is_grid = "grid" in manifest
+    if is_grid:
+        from .io import grid_shape, read_grid
+
+        # numbered files do not say their grid: the output's manifest does
+        shape = grid_shape(truth_dir) or tuple(manifest["grid"]["full_shape"])
+        grid_truth = read_grid(truth_dir, grid=shape, load=False)
+        ey, ex = manifest.get("every", [1, 1])
+    else:
+        truth = read_folder(truth_dir, load=False)
+        every = int(manifest.get("every", 1))
+
+    def truth_file(position) -> Path | None:
+        """The ground-truth view at an output position (input-view units), if there is one."""
+        if is_grid:
+            iy, ix = position[0] * ey, position[1] * ex
+            if abs(iy - round(iy)) > 1e-9 or abs(ix - round(ix)) > 1e-9:
+                return None
+            iy, ix = int(round(iy)), int(round(ix))
+            rows_, cols_ = grid_truth.shape
+            if iy >= rows_ or ix >= cols_:
+                raise UserError(f"{truth_dir}: a {rows_} x {cols_} grid, the output needs view ({iy}, {ix})")
+            return grid_truth.files[iy][ix]
+        index = position * every
+        if abs(index - round(index)) > 1e-9:
+            return None
+        index = int(round(index))
+        if index >= len(truth.files):
+            raise UserError(f"{truth_dir}: has {len(truth.files)} views, the output needs view {index}")
+        return truth.files[index]
+
     views = []
     for rec in manifest["views"]:
         if rec["captured"]:
             continue
-        index = rec["position"] * every
-        if abs(index - round(index)) > 1e-9:
+        gt_file = truth_file(rec["position"])
+        if gt_file is None:
             continue  # no ground truth at this position
-        index = int(round(index))
-        if index >= len(truth.files):
-            raise UserError(f"{truth_dir}: has {len(truth.files)} views, the output needs view {index}")
         est = read_image(out_dir / rec["file"])
-        gt = read_image(truth.files[index])[y0:y1]
+        gt = read_image(gt_file)[y0:y1, x0:x1]
         if est.shape != gt.shape:
-            raise InputError(
-                f"{rec['file']}: size {est.shape} differs from ground truth {truth.files[index].name} {gt.shape}")
+            raise InputError(f"{rec['file']}: size {est.shape} differs from ground truth {gt_file.name} {gt.shape}")
         peak = peak_value(gt.dtype)
-        views.append({"file": rec["file"], "truth": truth.files[index].name, "position": rec["position"],
+        views.append({"file": rec["file"], "truth": gt_file.name, "position": rec["position"],
                       "psnr": psnr(est, gt, peak, border), "ssim": ssim(est, gt, peak, border),
                       "mae": mae(est, gt, border)})
     if not views:
         raise UserError(f"{out_dir}: no synthesised view has ground truth in {truth_dir} (was --every used?)")
     p = [v["psnr"] for v in views]
+    if is_grid:
+        _psnr_map(out_dir / "psnr_map.png", manifest, views)
     return {"views": views, "psnr_mean": float(np.mean(p)), "psnr_min": float(np.min(p)),
             "ssim_mean": float(np.mean([v["ssim"] for v in views])),
             "mae_mean": float(np.mean([v["mae"] for v in views])),
             "peak": peak, "channels": "all colour channels", "border": border}
+
+
+def _psnr_map(path: Path, manifest: dict, views: list[dict]) -> None:
+    """The grid's PSNR as a picture: a cell per output view, dark (the worst) to bright (the
+    best) in a blue-yellow ramp, captured views grey, views without ground truth black."""
+    from .io import write_image
+
+    rows, cols = manifest["grid"]["output_shape"]
+    ry, rx = manifest["rate"]
+    cell = 24
+    image = np.zeros((rows * cell, cols * cell, 3), np.uint8)
+    scores = {(round(v["position"][0] * ry), round(v["position"][1] * rx)): v["psnr"] for v in views}
+    lo, hi = min(scores.values()), max(scores.values())
+    for i in range(rows):
+        for j in range(cols):
+            if i % ry == 0 and j % rx == 0:
+                colour = np.array([128, 128, 128])
+            elif (i, j) in scores:
+                t = (scores[(i, j)] - lo) / (hi - lo) if hi > lo else 1.0
+                colour = np.array([255 * t, 64 + 191 * t, 255 * (1 - t)])
+            else:
+                continue
+            image[i * cell + 1 : (i + 1) * cell - 1, j * cell + 1 : (j + 1) * cell - 1] = colour.astype(np.uint8)
+    write_image(path, image)
 
 
 def cmd_evaluate(args) -> int:

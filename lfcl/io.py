@@ -30,6 +30,10 @@ __all__ = [
     "write_image",
     "hci_disparity_range",
     "output_names",
+    "GridFolder",
+    "grid_shape",
+    "read_grid",
+    "grid_output_names",
 ]
 
 IMAGE_EXTENSIONS = {
@@ -255,3 +259,171 @@ def output_names(folder: ViewFolder, rate: int) -> list[str]:
         ]
     digits = max(4, len(str(n_out - 1)))
     return [f"view_{k:0{digits}d}{ext}" for k in range(n_out)]
+
+
+# ---------------------------------------------------------------------------------------------
+# grids of views (full parallax)
+
+
+@dataclass
+class GridFolder:
+    """A grid of views read from a folder: files[row][col], row-major, top row first."""
+
+    path: Path
+    files: list[list[Path]]
+    scheme: str  # "hci", "stanford" or "numbered"
+    full_shape: tuple[int, int]  # the folder's whole grid, before ``every``
+    every: tuple[int, int]
+    views: np.ndarray | None = None  # (r, c, H, W, C)
+    stanford_coords: np.ndarray | None = None  # (r, c, 2): the (y, x) of each file's name
+    prefix: str = ""
+    suffix: str = ""
+    digits: int = 3
+    base_index: int = 0
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return len(self.files), len(self.files[0])
+
+    @property
+    def extension(self) -> str:
+        return self.files[0][0].suffix
+
+    def loaded(self) -> np.ndarray:
+        if self.views is None:
+            raise ValueError(f"{self.path}: views not loaded (read_grid(..., load=True))")
+        return self.views
+
+
+def _image_files(folder: Path) -> list[Path]:
+    return [f for f in folder.iterdir() if f.is_file() and f.suffix.lower() in IMAGE_EXTENSIONS
+            and not f.name.startswith(".") and not f.stem.startswith("gt_")]
+
+
+def _hci_grid_shape(folder: Path) -> tuple[int, int] | None:
+    cfg_path = folder / "parameters.cfg"
+    if not cfg_path.is_file():
+        return None
+    cfg = configparser.ConfigParser()
+    try:
+        cfg.read(cfg_path)
+        return int(cfg["extrinsics"]["num_cams_y"]), int(cfg["extrinsics"]["num_cams_x"])
+    except (KeyError, ValueError, configparser.Error):
+        return None
+
+
+def grid_shape(path: str | os.PathLike, grid: tuple[int, int] | None = None) -> tuple[int, int] | None:
+    """(rows, cols) if the folder holds a whole grid of views (HCI with ``parameters.cfg``
+    giving num_cams_y x num_cams_x files, Stanford names from several grid rows, or any
+    numbered files with ``grid`` given), else None (a row of views)."""
+    folder = Path(path)
+    if not folder.is_dir():
+        return None
+    files = _image_files(folder)
+    if grid is not None:
+        return grid
+    stems = [f.stem for f in files]
+    if files and all(_STANFORD.match(s) for s in stems):
+        rows = {int(_STANFORD.match(s).group(1)) for s in stems}  # type: ignore[union-attr]
+        cols = {int(_STANFORD.match(s).group(2)) for s in stems}  # type: ignore[union-attr]
+        if len(rows) > 1 and len(rows) * len(cols) == len(files):
+            return len(rows), len(cols)
+        return None
+    hci = _hci_grid_shape(folder)
+    hci_names = all(s.startswith("input_Cam") for s in stems)
+    if hci is not None and hci[0] > 1 and hci[0] * hci[1] == len(files) and hci_names:
+        return hci
+    return None
+
+
+def read_grid(path: str | os.PathLike, *, every: tuple[int, int] = (1, 1), grid: tuple[int, int] | None = None,
+              load: bool = True) -> GridFolder:
+    """Read a grid of views: HCI ``input_CamNNN`` (NNN = cols * row + col), Stanford
+    ``out_YY_XX_...``, or numbered files (row-major) with ``grid=(rows, cols)``; ``every``
+    keeps every k-th view along each direction (vertical, horizontal)."""
+    folder = Path(path)
+    if not folder.is_dir():
+        raise InputError(f"{folder}: no such folder")
+    shape = grid_shape(folder, grid)
+    if shape is None:
+        raise InputError(f"{folder}: not a grid of views (HCI with parameters.cfg, Stanford out_YY_XX_*, or give "
+                         "--grid ROWSxCOLS for numbered files)")
+    rows, cols = shape
+    ey, ex = (int(every[0]), int(every[1]))
+    if ey < 1 or ex < 1:
+        raise InputError(f"--every must be >= 1 both ways, got {ey}x{ex}")
+    files = _image_files(folder)
+    if len(files) != rows * cols:
+        raise InputError(f"{folder}: {len(files)} image files, a {rows} x {cols} grid needs {rows * cols}")
+    stems = [f.stem for f in files]
+    coords = None
+    result = GridFolder(folder, [], "numbered", (rows, cols), (ey, ex))
+    if all(_STANFORD.match(s) for s in stems):
+        result.scheme = "stanford"
+        table: dict = {}
+        for f in files:
+            g = _STANFORD.match(f.stem).groups()  # type: ignore[union-attr]
+            table[(int(g[0]), int(g[1]))] = (f, float(g[2]), float(g[3]))
+        rkeys = sorted({k[0] for k in table})
+        ckeys = sorted({k[1] for k in table})
+        grid_files = [[table[(rk, ck)][0] for ck in ckeys] for rk in rkeys]
+        coords = np.array([[table[(rk, ck)][1:] for ck in ckeys] for rk in rkeys])
+        result.digits = len(_STANFORD.match(files[0].stem).group(2))  # type: ignore[union-attr]
+    else:
+        _, indices, matches = _classify(files)
+        if matches is None:
+            raise InputError(f"{folder}: file names carry no view numbers; name them 0001.png ... row-major")
+        order = sorted(range(len(files)), key=lambda i: indices[i])
+        if len({indices[i] for i in order}) != len(order):
+            raise InputError(f"{folder}: two files share a view number; remove the duplicates")
+        flat = [files[i] for i in order]
+        grid_files = [flat[i * cols : (i + 1) * cols] for i in range(rows)]
+        m = matches[order[0]]
+        result.scheme = "hci" if m.group(1) == "input_Cam" else "numbered"
+        result.prefix, result.suffix, result.digits = m.group(1), m.group(3), len(m.group(2))
+        result.base_index = indices[order[0]]
+    result.files = [row[::ex] for row in grid_files[::ey]]
+    if coords is not None:
+        result.stanford_coords = coords[::ey, ::ex]
+    if min(result.shape) < 1:
+        raise InputError(f"{folder}: no views left after --every {ey}x{ex}")
+    if load:
+        flat_views = _load_views([f for row in result.files for f in row])
+        result.views = flat_views.reshape(result.shape + flat_views.shape[1:])
+    return result
+
+
+def grid_output_names(folder: GridFolder, rates: tuple[int, int]) -> list[list[str]]:
+    """File names of the dense grid: HCI numbering of the dense grid, Stanford coordinates
+    interpolated bilinearly, or row-major numbers, in the input's format."""
+    ry, rx = rates
+    r, c = folder.shape
+    rows, cols = (r - 1) * ry + 1, (c - 1) * rx + 1
+    ext = folder.extension
+    if folder.scheme == "stanford" and folder.stanford_coords is not None:
+        coords = folder.stanford_coords
+        yr = np.arange(rows) / ry
+        xc = np.arange(cols) / rx
+        out = []
+        for i in range(rows):
+            line = []
+            for j in range(cols):
+                y = _bilinear(coords[..., 0], yr[i], xc[j])
+                x = _bilinear(coords[..., 1], yr[i], xc[j])
+                line.append(f"out_{i:02d}_{j:02d}_{y:.6f}_{x:.6f}_{ext}")
+            out.append(line)
+        return out
+    digits = max(folder.digits, len(str(rows * cols - 1)))
+    base = folder.base_index
+    return [[f"{folder.prefix}{base + i * cols + j:0{digits}d}{folder.suffix}{ext}" for j in range(cols)]
+            for i in range(rows)]
+
+
+def _bilinear(values: np.ndarray, y: float, x: float) -> float:
+    r, c = values.shape
+    i0, j0 = min(int(np.floor(y)), r - 1), min(int(np.floor(x)), c - 1)
+    i1, j1 = min(i0 + 1, r - 1), min(j0 + 1, c - 1)
+    fy, fx = y - i0, x - j0
+    top = values[i0, j0] * (1 - fx) + values[i0, j1] * fx
+    bottom = values[i1, j0] * (1 - fx) + values[i1, j1] * fx
+    return float(top * (1 - fy) + bottom * fy)

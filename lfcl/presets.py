@@ -29,8 +29,13 @@ _PLAIN_ITERATIONS = {
     "balanced": (10, 30, 50),
     "best": (20, 100, 150),
 }
-# guided solve: DORE iterations (any J)
-_GUIDED_ITERATIONS = {"fast": 5, "balanced": 20, "best": 40}
+# guided solve: DORE iterations by frame scales J: (J <= 2, J = 3, J >= 4); at J <= 2 five
+# iterations were within 0.1 dB of twenty on every case, at J >= 4 twenty gained 0.4-1.0 dB over five
+_GUIDED_ITERATIONS = {
+    "fast": (3, 5, 5),
+    "balanced": (8, 15, 20),
+    "best": (16, 30, 40),
+}
 QUALITIES = tuple(_PLAIN_ITERATIONS)
 
 # plain IHT needs about 3x the iterations of DORE for the same PSNR (Gao's defaults: 100 vs 30)
@@ -49,11 +54,8 @@ def preset_iterations(quality: str, method: str, scales: int, guided: bool = Fal
     """Iterations for a preset, solver method, frame size J and regime."""
     if quality not in _PLAIN_ITERATIONS:
         raise ValueError(f"quality must be one of {', '.join(QUALITIES)}, got {quality!r}")
-    if guided:
-        n = _GUIDED_ITERATIONS[quality]
-    else:
-        small, mid, large = _PLAIN_ITERATIONS[quality]
-        n = small if scales <= 2 else mid if scales == 3 else large
+    small, mid, large = (_GUIDED_ITERATIONS if guided else _PLAIN_ITERATIONS)[quality]
+    n = small if scales <= 2 else mid if scales == 3 else large
     return n * (_IHT_FACTOR if method == "iht" else 1)
 
 

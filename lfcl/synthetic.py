@@ -5,7 +5,9 @@ texture (a sum of random sinusoids, so it can be evaluated exactly at any sub-pi
 and a disparity d_l in px per unit of view position (HCI sign: the view at position p shows
 the layer's content shifted by -p d_l).  Every layer but the back one covers only a disc
 with an anti-aliased edge, so nearer layers occlude farther ones and uncover them as the
-view moves.  ``render(p)`` gives the exact view at any position p (0 = first view).
+view moves.  ``render(p)`` gives the exact view at any position p (0 = first view);
+``render(p, v)`` the view of a grid at column position p and row position v (content
+moves toward smaller y as v grows, the same disparity both ways: a square camera grid).
 """
 
 from __future__ import annotations
@@ -48,20 +50,25 @@ class LayeredScene:
         # a smooth squashing into (0.05, 0.95): no clipping kinks, so sub-pixel shifts stay exact
         return 0.5 + 0.45 * np.tanh((out - 0.5) / 0.45)
 
-    def render(self, position: float) -> np.ndarray:
+    def render(self, position: float, position_v: float = 0.0) -> np.ndarray:
         y, x = np.mgrid[0 : self.height, 0 : self.width].astype(np.float64)
         image = np.zeros((self.height, self.width, self.channels))
         for layer in self.layers:
             xs = x + position * layer.disparity  # content at x in view 0 is at x - p d
-            colour = self._texture(layer, y, xs)
+            ys = y + position_v * layer.disparity  # and at y - v d in grid row v
+            colour = self._texture(layer, ys, xs)
             if layer.centre is None:
                 image = colour
                 continue
             cy, cx = layer.centre
-            dist = np.sqrt((y - cy) ** 2 + (xs - cx) ** 2)
+            dist = np.sqrt((ys - cy) ** 2 + (xs - cx) ** 2)
             alpha = np.clip(layer.radius - dist + 0.5, 0.0, 1.0)[..., None]
             image = alpha * colour + (1 - alpha) * image
         return image.astype(np.float32)
+
+    def grid(self, rows, cols) -> np.ndarray:
+        """Views at row positions ``rows`` and column positions ``cols``: (r, c, H, W, C)."""
+        return np.stack([np.stack([self.render(p, v) for p in cols]) for v in rows])
 
     def disparity_map(self, position: float) -> np.ndarray:
         """Ground-truth disparity (H, W) of the view at ``position``: the disparity of the

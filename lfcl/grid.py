@@ -1,0 +1,159 @@
+"""Full parallax: a grid of views reconstructed as rows of views, then columns.
+
+The method of TPAMI 2018 (Fig. 6a) and CycleST's ``--full_parallax``: every captured row of
+the grid is reconstructed horizontally (:func:`lfcl.reconstruct`), then every column of the
+now horizontally complete grid vertically.  A column is a row of views once each image is
+transposed (y becomes x), so the same row pass does both; each direction has its own
+disparity range.  Conventions: the grid is row-major with the top row first; a vertical
+disparity d_v (px between consecutive input rows) is positive when content moves toward
+smaller y as the row index grows, as the horizontal one is toward smaller x as the column
+index grows (the HCI convention for both).
+
+``order`` chooses rows-then-columns ("rows", the default, measured on HCI Tower 4-D: see the
+README), columns-then-rows ("columns"), or the mean of both ("mean", twice the time).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Union
+
+import numpy as np
+
+from .api import _parse_disparity, reconstruct_with_info
+
+__all__ = ["reconstruct_grid", "GridReconstruction", "parse_rates", "ORDERS"]
+
+ORDERS = ("rows", "columns", "mean")
+RateArg = Union[int, Sequence[int]]
+
+
+def parse_rates(rate: RateArg) -> tuple[int, int]:
+    """(vertical, horizontal) rates from an int (both) or a pair."""
+    if isinstance(rate, (int, np.integer)) and not isinstance(rate, bool):
+        values = [int(rate), int(rate)]
+    else:
+        try:
+            values = [int(r) for r in rate]  # type: ignore[union-attr]
+        except (TypeError, ValueError):
+            raise ValueError(f"rate must be an integer or (vertical, horizontal), got {rate!r}") from None
+        if len(values) != 2:
+            raise ValueError(f"rate must be an integer or (vertical, horizontal), got {rate!r}")
+    if min(values) < 1:
+        raise ValueError(f"rates must be integers >= 1, got {rate!r}")
+    return values[0], values[1]
+
+
+@dataclass
+class GridReconstruction:
+    """The dense grid and how it was made."""
+
+    views: np.ndarray  # ((r - 1) ry + 1, (c - 1) rx + 1, H, W[, C])
+    rates: tuple[int, int]
+    disparity: tuple[float, float]  # horizontal, px between input columns
+    disparity_v: tuple[float, float]  # vertical, px between input rows
+    order: str
+    seconds: float
+    passes: list = field(default_factory=list)  # the Reconstruction of every row / column pass
+
+    def positions(self) -> np.ndarray:
+        """(rows, cols, 2) (row, column) of every output view in input-view units."""
+        ry, rx = self.rates
+        rows, cols = self.views.shape[:2]
+        r, c = np.meshgrid(np.arange(rows) / ry, np.arange(cols) / rx, indexing="ij")
+        return np.stack([r, c], axis=-1)
+
+
+def _transposed(views: np.ndarray) -> np.ndarray:
+    """Swap each image's y and x: (n, H, W, C) -> (n, W, H, C)."""
+    return np.ascontiguousarray(np.swapaxes(views, 1, 2))
+
+
+def _estimate(views: np.ndarray) -> tuple[float, float]:
+    from .disparity import estimate_disparity
+
+    return estimate_disparity(views)
+
+
+def _pass_rows(grid: np.ndarray, rate: int, disparity, records: list, kw: dict) -> np.ndarray:
+    """Reconstruct every row of a (r, c, H, W, C) grid horizontally."""
+    out = []
+    for row in grid:
+        info = reconstruct_with_info(row, rate, disparity=disparity, **kw)
+        records.append(info)
+        out.append(info.views)
+    return np.stack(out)
+
+
+def _pass_columns(grid: np.ndarray, rate: int, disparity, records: list, kw: dict) -> np.ndarray:
+    """Reconstruct every column of a (r, c, H, W, C) grid vertically (images transposed)."""
+    out = []
+    for j in range(grid.shape[1]):
+        info = reconstruct_with_info(_transposed(grid[:, j]), rate, disparity=disparity, **kw)
+        records.append(info)
+        out.append(_transposed(info.views))
+    return np.stack(out, axis=1)
+
+
+def reconstruct_grid(
+    views: Any,
+    rate: RateArg,
+    *,
+    disparity=None,
+    disparity_v=None,
+    order: str = "rows",
+    progress: bool = False,
+    **options: Any,
+) -> GridReconstruction:
+    """Synthesise the dense grid between a grid of captured views.
+
+    views: (r, c, H, W) grey or (r, c, H, W, C), row-major, top row first; rate: both ways,
+    or (vertical, horizontal).  disparity / disparity_v: (dmin, dmax) in px between
+    consecutive input columns / rows (estimated from the middle row / column when None).
+    The other keywords are :func:`lfcl.reconstruct`'s (quality, guide, backend, device ...).
+    Returns a :class:`GridReconstruction` whose ``views`` are ((r - 1) ry + 1,
+    (c - 1) rx + 1, H, W[, C]) in the input's dtype, the captured views unchanged.
+    """
+    start = time.perf_counter()
+    arr = np.asarray(views)
+    grey = arr.ndim == 4
+    if grey:
+        arr = arr[..., None]
+    if arr.ndim != 5:
+        raise ValueError(f"a grid of views must be (rows, cols, H, W) or (rows, cols, H, W, C), got {arr.shape}")
+    if arr.shape[0] < 1 or arr.shape[1] < 1:
+        raise ValueError(f"empty grid {arr.shape[:2]}")
+    if order not in ORDERS:
+        raise ValueError(f"order must be one of {', '.join(ORDERS)}, got {order!r}")
+    ry, rx = parse_rates(rate)
+    r, c = arr.shape[:2]
+    if (r < 2 and ry > 1) or (c < 2 and rx > 1):
+        raise ValueError(f"a {r} x {c} grid cannot be interpolated at rate {ry}x{rx}: need 2 views along each "
+                         "direction with a rate above 1")
+    dh = _parse_disparity(disparity) or (_estimate(arr[r // 2]) if c > 1 else (0.0, 0.0))
+    dv = _parse_disparity(disparity_v) or (_estimate(_transposed(arr[:, c // 2])) if r > 1 else (0.0, 0.0))
+    kw = dict(options, progress=progress)
+    records: list = []
+
+    def rows_first() -> np.ndarray:
+        g = _pass_rows(arr, rx, dh, records, kw) if rx > 1 else arr
+        return _pass_columns(g, ry, dv, records, kw) if ry > 1 else g
+
+    def columns_first() -> np.ndarray:
+        g = _pass_columns(arr, ry, dv, records, kw) if ry > 1 else arr
+        return _pass_rows(g, rx, dh, records, kw) if rx > 1 else g
+
+    if order == "rows":
+        out = rows_first()
+    elif order == "columns":
+        out = columns_first()
+    else:
+        a, b = rows_first(), columns_first()
+        mean = (a.astype(np.float64) + b.astype(np.float64)) / 2
+        out = np.rint(mean).astype(arr.dtype) if arr.dtype.kind in "ui" else mean.astype(arr.dtype)
+        out[::ry, ::rx] = arr
+    if grey:
+        out = out[..., 0]
+    return GridReconstruction(out, (ry, rx), dh, dv, order, time.perf_counter() - start, records)
