@@ -20,6 +20,7 @@ from . import __version__
 from .options import FFT_SIZES, FRAMES, GUIDES, INITS, METHODS, PRECISIONS, SCHEDULES, SHEARS
 from .presets import DEFAULT_QUALITY, QUALITIES
 from .solvers import BACKENDS
+from .stream import default_memory, parse_memory
 
 MANIFEST = "manifest.json"
 
@@ -162,6 +163,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--rows", help="only image rows Y0:Y1 (a band, for quick trials)")
     r.add_argument("--cols", help="only image columns X0:X1 (with --rows: a window, for quick trials on a grid)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--memory", help="host memory to use, e.g. 2GB (default: a quarter of the free memory, "
+                                    "at most 8GB); bands of image rows are sized to it")
+    r.add_argument("--band-rows", type=_positive_int, help="image rows per band (default: from --memory)")
+    r.add_argument("--resume", action="store_true",
+                   help="finish an interrupted run in this output folder (the bands already done are kept)")
+    r.add_argument("--workers", type=_positive_int, help="solve bands on N local Dask worker processes")
+    r.add_argument("--scheduler", help="solve bands on a running Dask cluster, e.g. tcp://HOST:8786")
     _add_solver_options(r)
 
     e = sub.add_parser("evaluate", help="PSNR/SSIM/MAE of a reconstruction against ground-truth views")
@@ -202,10 +210,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UserError, InputError, DisparityRangeError) as exc:
         return _fail(str(exc))
     except KeyboardInterrupt:
-        print("lfcl: interrupted; files already complete were kept, no partial files were left", file=sys.stderr)
+        print("lfcl: interrupted; no partial image was left under a final name; run the same command with --resume "
+              "to finish it", file=sys.stderr)
         return 130
     except ValueError as exc:  # parameter validation in the library
         return _fail(str(exc))
+    except OSError as exc:  # a full disk, an unreadable or unwritable file
+        return _fail(_os_error_message(exc, args))
     except RuntimeError as exc:
         if "OpenCL" in str(exc) or "device" in str(exc).lower():
             return _fail(str(exc))
@@ -213,14 +224,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 1
 
 
-def _check_output_folder(out: Path, input_dir: Path) -> None:
+def _os_error_message(exc: OSError, args) -> str:
+    import errno
+
+    where = exc.filename or getattr(args, "output", "") or ""
+    if exc.errno == errno.ENOSPC:
+        return (f"{where}: no space left on the device; no partial image was left under a final name. Free some "
+                "space and run the same command with --resume (finished bands are kept)")
+    if exc.errno in (errno.EACCES, errno.EROFS, errno.EPERM):
+        return f"{where}: cannot write here ({exc.strerror}); choose another output folder"
+    return f"{where}: {exc.strerror or exc}" if exc.strerror else str(exc)
+
+
+def _check_output_folder(out: Path, input_dir: Path, resume: bool = False) -> None:
+    from .stream import WORK_DIR
+
     if out.resolve() == input_dir.resolve():
         raise UserError(f"{out}: the output folder is the input folder; choose another -o")
     if out.exists() and not out.is_dir():
         raise UserError(f"{out}: exists and is not a folder")
     if out.is_dir():
         entries = [e for e in out.iterdir() if not e.name.startswith(".")]
-        if entries and not (out / MANIFEST).is_file():
+        interrupted = (out / WORK_DIR).is_dir()
+        if interrupted and not resume and not (out / MANIFEST).is_file():
+            raise UserError(f"{out}: holds an interrupted run; add --resume to finish it, or choose another folder")
+        if entries and not (out / MANIFEST).is_file() and not interrupted:
             raise UserError(
                 f"{out}: the folder holds other files ({len(entries)} entries) and is not an lfcl output;"
                 " choose an empty or new folder"
@@ -296,16 +324,15 @@ def cmd_reconstruct(args) -> int:
 
 
 def cmd_reconstruct_row(args) -> int:
-    from .api import reconstruct_with_info
-    from .io import hci_disparity_range, output_names, read_folder
+    from .io import hci_disparity_range, output_names, read_folder, read_image
+    from .jobs import run_row
 
     in_dir, out_dir = Path(args.input), Path(args.output)
-    folder = read_folder(in_dir, every=args.every)
-    _check_output_folder(out_dir, in_dir)
-    views = folder.loaded()
-    rows = _parse_rows(args.rows, views.shape[1])
-    cols = _parse_rows(args.cols, views.shape[2], "--cols")
-    views = views[:, rows, cols]
+    folder = read_folder(in_dir, every=args.every, load=False)
+    _check_output_folder(out_dir, in_dir, args.resume)
+    first = read_image(folder.files[0])
+    rows = _parse_rows(args.rows, first.shape[0])
+    cols = _parse_rows(args.cols, first.shape[1], "--cols")
     disparity, source = args.disparity, "given (--disparity)"
     if disparity is None and folder.scheme in ("hci", "numbered"):
         cfg = hci_disparity_range(in_dir)
@@ -313,17 +340,29 @@ def cmd_reconstruct_row(args) -> int:
             disparity = (cfg[0] * args.every, cfg[1] * args.every)
             source = f"parameters.cfg (disp_min, disp_max) x {args.every}"
     progress = not args.quiet and sys.stderr.isatty()
-    result = reconstruct_with_info(
-        views, args.rate, disparity=disparity, backend=args.backend, device=args.device, progress=progress,
-        **solver_settings(args),
-    )
-    if result.disparity_source == "estimated":
-        source = "estimated from the input views"
-    plan = result.plan
-    print(f"lfcl: {_frame_line(result, source)}", file=sys.stderr)
     names = output_names(folder, args.rate)
-    _start_output(out_dir)
-    _write_views(out_dir, zip(names, result.views), progress)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if (out_dir / MANIFEST).exists():
+        (out_dir / MANIFEST).unlink()  # the folder is being rewritten: an old manifest would lie about it
+    memory = parse_memory(args.memory) if args.memory else default_memory()
+    client = _client(args)
+    settings = dict(solver_settings(args), rows_per_block=args.band_rows)
+    key = {"input": [str(f.resolve()) for f in folder.files], "rate": args.rate, "window": [rows.start, rows.stop,
+           cols.start, cols.stop], "names": names}
+    try:
+        job = run_row(folder.files, out_dir, names, args.rate, disparity=disparity, disparity_source=source,
+                      backend=args.backend, device=args.device, memory=memory, resume=args.resume, progress=progress,
+                      client=client, options=settings, key=key, window=(rows, cols))
+    finally:
+        if client is not None:
+            client.close()
+    plan = job.plan
+    print(f"lfcl: disparity {job.disparity[0]:+.2f} .. {job.disparity[1]:+.2f} px between input views "
+          f"({job.disparity_source}); frame J={plan.scales}, {plan.dense_step} dense rows per gap, EPI "
+          f"{plan.epi_height}x{plan.epi_width}; {'guided' if job.settings.guided else 'unguided'}, "
+          f"{job.settings.iterations} {job.settings.method.upper()} iterations"
+          f"{f' (quality {job.quality})' if job.quality else ''}; {job.bands} bands of {job.rows_per_band} rows"
+          f"{f', {job.bands_resumed} done before (--resume)' if job.bands_resumed else ''}", file=sys.stderr)
     records = []
     for k, name in enumerate(names):
         captured = k % args.rate == 0
@@ -339,24 +378,37 @@ def cmd_reconstruct_row(args) -> int:
         "cols": [cols.start, cols.stop],
         "rate": args.rate,
         "views": records,
-        "disparity": {"min": result.disparity[0], "max": result.disparity[1], "source": source,
+        "disparity": {"min": job.disparity[0], "max": job.disparity[1], "source": job.disparity_source,
                       "unit": "px between consecutive input views, positive = content moves toward smaller x"},
-        "frame": {"scales": plan.scales, "channels": result.details.get("frame_channels"),
+        "frame": {"scales": plan.scales, "channels": job.details.get("frame_channels"),
                   "kernel_size": plan.kernel_size, "dense_step": plan.dense_step,
                   "epi_size": [plan.epi_height, plan.epi_width]},
-        "parameters": dict(result.settings.describe() if result.settings else {}, quality=result.quality),
-        "backend": result.backend,
-        "device": result.device,
-        "seconds": round(result.seconds, 3),
-        "details": result.details,
+        "parameters": dict(job.settings.describe(), quality=job.quality),
+        "backend": job.backend,
+        "device": job.device,
+        "seconds": round(job.seconds, 3),
+        "memory": {"budget_bytes": job.memory_budget, "peak_rss_bytes": job.peak_rss,
+                   "rows_per_band": job.rows_per_band, "bands": job.bands, "bands_resumed": job.bands_resumed},
+        "details": job.details,
     }
     _write_manifest(out_dir, manifest)
     new = sum(not r["captured"] for r in records)
-    print(
-        f"lfcl: wrote {len(records)} views ({new} new) to {out_dir} in {result.seconds:.1f} s on {result.device}",
-        file=sys.stderr,
-    )
+    print(f"lfcl: wrote {len(records)} views ({new} new) to {out_dir} in {job.seconds:.1f} s on {job.device}; "
+          f"peak memory {job.peak_rss / 1e6:.0f} MB (budget {job.memory_budget / 1e6:.0f} MB)", file=sys.stderr)
     return 0
+
+
+def _client(args):
+    """A Dask client for --workers N (a LocalCluster) or --scheduler ADDRESS, else None."""
+    if not (args.workers or args.scheduler):
+        return None
+    try:
+        from .distributed import connect, local_cluster
+    except ImportError as exc:  # pragma: no cover - depends on the install
+        raise UserError(f"--workers / --scheduler need Dask: pip install 'lfcl[dask]' ({exc})") from None
+    if args.scheduler:
+        return connect(args.scheduler)
+    return local_cluster(args.workers, device=args.device)
 
 
 def cmd_reconstruct_grid(args) -> int:

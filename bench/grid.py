@@ -1,0 +1,90 @@
+"""Full parallax on HCI Tower 4-D: rows-then-columns against columns-then-rows and their mean,
+against bilinear blending and DIBR in the grid, from every 2nd view (5 x 5 -> 9 x 9) and
+every 4th (3 x 3 -> 9 x 9).
+
+A central window of the views (``--window``, default 96 x 96 px) keeps a run within the hour
+on 2 cores; every method sees the same window.  The disparity range is parameters.cfg's
+(times the step between input views), both ways.  Reported per configuration and method:
+mean and min PSNR of the synthesised views (RGB, peak 255), seconds.
+
+    python bench/grid.py [--window 96] [--every 2,4] [--orders rows,columns,mean] [--quality balanced]
+
+Output: bench/out/grid.json and bench/out/grid.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from lfcl.baselines import blend_grid, dibr_grid  # noqa: E402
+from lfcl.grid import reconstruct_grid  # noqa: E402
+from lfcl.io import hci_disparity_range, read_grid  # noqa: E402
+from lfcl.metrics import psnr  # noqa: E402
+
+DATA = ROOT.parent / "shared" / "data" / "hci_tower_4d"
+
+
+def score(out: np.ndarray, truth: np.ndarray, step: int) -> dict:
+    p = [psnr(out[i, j], truth[i, j]) for i in range(truth.shape[0]) for j in range(truth.shape[1])
+         if i % step or j % step]
+    return {"psnr_mean": float(np.mean(p)), "psnr_min": float(np.min(p))}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--window", type=int, default=96)
+    ap.add_argument("--every", default="2,4")
+    ap.add_argument("--orders", default="rows,columns,mean")
+    ap.add_argument("--quality", default="balanced")
+    args = ap.parse_args(argv)
+    if not DATA.is_dir():
+        print(f"{DATA} not found", file=sys.stderr)
+        return 1
+    full = read_grid(DATA).loaded()
+    h, w = full.shape[2:4]
+    y0, x0 = h // 2 - args.window // 2, w // 2 - args.window // 2
+    truth = full[:, :, y0 : y0 + args.window, x0 : x0 + args.window]
+    cfg = hci_disparity_range(DATA)
+    results = []
+    for step in map(int, args.every.split(",")):
+        inputs = truth[::step, ::step]
+        rng = (cfg[0] * step, cfg[1] * step)
+        search = int(np.ceil(max(map(abs, rng)))) + 2
+        print(f"every {step}: {inputs.shape[0]}x{inputs.shape[1]} -> 9x9, disparity {rng[0]:+.1f}..{rng[1]:+.1f}",
+              flush=True)
+        rows = [("bilinear blending", lambda inputs=inputs, step=step: blend_grid(inputs, (step, step))),
+                ("DIBR (rows, then columns)",
+                 lambda inputs=inputs, step=step, search=search: dibr_grid(inputs, (step, step), search))]
+        for order in args.orders.split(","):
+            rows.append((f"lfcl {args.quality}, {order} first",
+                         lambda order=order, inputs=inputs, step=step, rng=rng: reconstruct_grid(
+                             inputs, step, disparity=rng, disparity_v=rng, order=order, quality=args.quality).views))
+        for name, fn in rows:
+            t0 = time.perf_counter()
+            out = fn()
+            s = score(out, truth, step)
+            s.update(case=f"every {step}", method=name, seconds=round(time.perf_counter() - t0, 1))
+            results.append(s)
+            print(f"  {name:34s} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB  {s['seconds']:7.1f} s", flush=True)
+            (ROOT / "bench" / "out").mkdir(parents=True, exist_ok=True)
+            (ROOT / "bench" / "out" / "grid.json").write_text(json.dumps(results, indent=1))
+    lines = [f"HCI Tower 4-D, central {args.window} x {args.window} window, PSNR mean / min of the synthesised views:",
+             "", "| case | method | PSNR mean / min (dB) | seconds |", "|---|---|---|---|"]
+    lines += [f"| {r['case']} | {r['method']} | {r['psnr_mean']:.2f} / {r['psnr_min']:.2f} | {r['seconds']} |"
+              for r in results]
+    (ROOT / "bench" / "out" / "grid.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

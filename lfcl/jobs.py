@@ -1,0 +1,201 @@
+"""Reconstruction jobs on folders: a row of views streamed through the row pass in bands,
+with bounded memory, a resumable work store and, optionally, Dask workers.
+
+:func:`run_row` is what ``lfcl reconstruct`` does for one row of views: plan from the range
+(given, or estimated on a sample of rows read in one forward pass), then for every band of
+image rows not finished yet (``resume``): read it (with context rows for the disparity
+maps of a guided solve), solve it (here, or on a Dask worker: :mod:`lfcl.distributed`),
+put its rows of every output view in the work store; finally write every output image
+from the store (:mod:`lfcl.stream`).  The in-memory :func:`lfcl.reconstruct` is the same
+row pass over arrays.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .api import _parse_disparity, plan_spectra, solver_options
+from .epi import EPIPlan, plan_epis
+from .options import Options
+from .pipeline import RowPass, from_float, run_blocks, to_float
+from .presets import preset
+from .solvers import make_solver
+from .stream import (
+    WORK_DIR,
+    BandReader,
+    RollingReader,
+    WorkStore,
+    band_rows,
+    bands,
+    current_rss_bytes,
+    peak_rss_bytes,
+    sample_rows,
+    write_from_store,
+)
+
+__all__ = ["RowJob", "run_row", "MAP_CONTEXT"]
+
+MAP_CONTEXT = 8  # image rows above and below a band for the disparity matcher's windows
+
+
+@dataclass
+class RowJob:
+    """What a row job did, for the manifest and the summary line."""
+
+    plan: EPIPlan
+    settings: Options
+    disparity: tuple[float, float]
+    disparity_source: str
+    quality: str | None
+    backend: str
+    device: str
+    rows_per_band: int
+    bands: int
+    bands_resumed: int
+    seconds: float
+    peak_rss: int
+    memory_budget: int
+    details: dict = field(default_factory=dict)
+
+
+def _resolve(n: int, w: int, rate: int, drange, settings: Options, guided: bool):
+    plan = plan_epis(n, w, rate, drange[0], drange[1], scales=settings.scales, dense_step=settings.dense_step,
+                     fft_size=settings.fft_size, min_height=settings.min_height, shear=settings.shear or "lanczos6")
+    explicit = settings.iterations is not None
+    chosen = preset(settings.quality, settings.method, plan.scales, guided)
+    settings = settings.replace(
+        guide="dibr" if guided else "none",
+        iterations=settings.iterations if explicit else chosen.iterations,
+        lambda_max=settings.lambda_max if settings.lambda_max is not None else chosen.lambda_max,
+        shear=plan.shear,
+    )
+    return plan, settings, (None if explicit else settings.quality)
+
+
+def run_row(files: Sequence[Path], out_dir: Path, names: Sequence[str], rate: int, *, disparity=None,
+            disparity_source: str = "given", backend: str | None = None, device: Any = None,
+            memory: int = int(2e9), resume: bool = False, progress: bool = False, client=None,
+            options: dict | None = None, key: dict | None = None, window: tuple[slice, slice] | None = None) -> RowJob:
+    """Reconstruct the row of views in ``files`` into ``out_dir/names`` (see the module docstring).
+
+    ``client``: a ``distributed.Client`` to solve the bands on (None: here).  ``key``:
+    what identifies this job for ``resume`` (the CLI passes the input and its arguments).
+    """
+    from tqdm import tqdm
+
+    start = time.perf_counter()
+    settings = Options(**(options or {}))
+    with BandReader(files, window) as probe:
+        h, w, c, dtype = probe.height, probe.width, probe.channels, probe.dtype
+    n = len(files)
+    drange = _parse_disparity(disparity)
+    guided = settings.guide != "none"
+    sample = sample_rows(files, window=window) if drange is None or guided else None
+    if drange is None:
+        from .disparity import estimate_disparity
+
+        assert sample is not None
+        drange = estimate_disparity(sample)
+        disparity_source = "estimated from the input views"
+    plan, settings, quality = _resolve(n, w, rate, drange, settings, guided)
+    spectra = plan_spectra(plan, settings.frame, settings.frame_density, settings.dual)
+    solver_opts = solver_options(settings)
+    solver = make_solver(backend, device, plan, solver_opts, settings.precision) if client is None else None
+    search = int(math.ceil(max(abs(drange[0]), abs(drange[1])))) + 2
+    data_range = sigma = None
+    norm: tuple[Any, Any] = (0.0, 1.0)
+    if guided and sample is not None:
+        from .guide import consistency_sigma
+
+        floats = to_float(sample)
+        lo = floats.min(axis=(0, 1, 2))
+        data_range = np.ptp(floats, axis=(0, 1, 2))
+        norm = (lo, np.where(data_range > 0, data_range, 1.0))  # the matcher's channel scaling, for every band
+        sigma = consistency_sigma(floats, _maps(floats, search, settings, norm), settings.guide_options, data_range)
+        del floats
+    del sample
+
+    if solver is not None and hasattr(solver, "prepare"):
+        solver.prepare(spectra, guided)  # programs, filters and workspace now: they count against the budget
+    planes = (solver.arrays_per_epi if solver is not None else 12) + 3
+    stored = WorkStore.stored_rows(out_dir / WORK_DIR) if resume else None
+    rows = settings.rows_per_block or stored or band_rows(
+        memory, n_in=n, n_out=max(plan.output_views, plan.dense_rows if guided else 0), width=w, channels=c,
+        epi_pixels=plan.epi_height * plan.epi_width, planes_per_epi=planes, height=h, itemsize=dtype.itemsize,
+        in_use=current_rss_bytes())
+    all_bands = list(bands(h, rows))
+    store_key = dict(key or {}, rows=rows, height=h, width=w, channels=c, dtype=dtype.str, views=plan.output_views,
+                     disparity=list(drange), settings=settings.describe())
+    store = WorkStore(out_dir / WORK_DIR, plan.output_views, h, w, c, dtype, store_key)
+    done = store.open(resume)
+    todo = [b for b in all_bands if tuple(b) not in done]
+    bar = tqdm(total=len(all_bands), initial=len(all_bands) - len(todo), unit="band", desc="lfcl", file=sys.stderr,
+               disable=not progress, leave=False)
+    reader = BandReader(files, window)
+    rolling = RollingReader(reader)
+    native: dict = {}  # (y0, y1) -> the inputs' rows in their dtype, pasted back bit-exact
+
+    def load(y0: int, y1: int):
+        context = MAP_CONTEXT if guided else 0
+        block = rolling.get(y0 - context, y1 + context)
+        top = y0 - max(0, y0 - context)
+        rows_native = np.array(block[:, top : top + (y1 - y0)])
+        native[(y0, y1)] = rows_native
+        maps = None
+        if guided:
+            maps = _maps(to_float(np.array(block)), search, settings, norm)[:, top : top + (y1 - y0)]
+        return to_float(rows_native), maps
+
+    def save(y0: int, y1: int, band: np.ndarray) -> None:
+        out = from_float(band, dtype)
+        out[::rate] = native.pop((y0, y1))
+        store.write_band(y0, y1, out)
+        done.add((y0, y1))
+        store.mark_done(done)
+        bar.update(1)
+
+    details: dict = {"frame_channels": spectra.channels}
+    try:
+        if todo:
+            if client is None:
+                row_pass = RowPass(plan, spectra, solver, channels=c,
+                                   guide=settings.guide_options if guided else None, data_range=data_range
+                                   if data_range is not None else 1.0, sigma=sigma)
+                details["solve_wait_seconds"] = round(run_blocks(row_pass, todo, load, save), 3)
+                details.update(solver.details() if solver is not None else {})
+            else:
+                from .distributed import solve_bands
+
+                details.update(solve_bands(client, todo, load, save, plan=plan, settings=settings, channels=c,
+                                           data_range=data_range, sigma=sigma, backend=backend))
+    finally:
+        reader.close()
+        bar.close()
+    wbar = tqdm(total=len(names), unit="view", desc="writing", file=sys.stderr, disable=not progress, leave=False)
+    try:
+        write_from_store(store, names, out_dir, progress=wbar)
+    finally:
+        wbar.close()
+    store.remove()
+    backend_name = solver.name if solver is not None else "dask"
+    device_name = solver.device_name if solver is not None else details.get("device", "dask workers")
+    return RowJob(plan, settings, drange, disparity_source, quality, backend_name, device_name, rows,
+                  len(all_bands), len(all_bands) - len(todo), time.perf_counter() - start, peak_rss_bytes(), memory,
+                  details)
+
+
+def _maps(floats: np.ndarray, search: int, settings: Options, norm) -> np.ndarray:
+    """lfcl's per-view maps for the guide, each channel on its own range (``norm`` = (lo,
+    span) per channel, from the sample, the same for every band)."""
+    from .disparity import disparity_maps
+
+    return disparity_maps((floats - norm[0]) / norm[1], max_disparity=search,
+                          refine=settings.guide_options.refine_maps).astype(np.float32)

@@ -1,0 +1,192 @@
+"""Streaming in bands, bounded memory, resume after kill -9 and a full disk, Dask workers."""
+
+import errno
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lfcl.cli import main
+from lfcl.io import read_folder, write_image
+from lfcl.stream import WORK_DIR, parse_memory
+from lfcl.synthetic import make_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def row_folder(tmp_path_factory):
+    """5 views of 48 x 96 in a folder (a synthetic row, every 2nd view of 9)."""
+    scene = make_scene(height=48, width=96, disparities=(0.0, 1.0, 2.0), seed=9)
+    folder = tmp_path_factory.mktemp("row")
+    for k, view in enumerate(scene.views(np.arange(5))):
+        write_image(folder / f"{k:04d}.png", np.rint(view * 255).astype(np.uint8))
+    return folder
+
+
+ARGS = ["--rate", "2", "--disparity", "0", "2", "--quality", "fast", "--band-rows", "6", "--quiet"]
+
+
+def _images(folder: Path) -> dict:
+    return {f.name: f.read_bytes() for f in sorted(folder.glob("*.png"))}
+
+
+@pytest.fixture(scope="module")
+def reference(row_folder, tmp_path_factory):
+    out = tmp_path_factory.mktemp("ref") / "out"
+    assert main(["reconstruct", str(row_folder), "-o", str(out)] + ARGS) == 0
+    return out
+
+
+def test_a_streamed_run_writes_every_view_and_records_memory(reference, row_folder):
+    manifest = json.loads((reference / "manifest.json").read_text())
+    assert len(_images(reference)) == 9 and not (reference / WORK_DIR).exists()
+    mem = manifest["memory"]
+    assert mem["bands"] == 8 and mem["rows_per_band"] == 6 and mem["peak_rss_bytes"] > 0
+    views = read_folder(reference).loaded()
+    np.testing.assert_array_equal(views[::2], read_folder(row_folder).loaded())  # captured views bit-exact
+
+
+def test_kill_9_then_resume_gives_the_uninterrupted_result(reference, row_folder, tmp_path):
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-c", "import sys; from lfcl.cli import main; sys.exit(main(sys.argv[1:]))",
+           "reconstruct", str(row_folder), "-o", str(out)] + ARGS
+    proc = subprocess.Popen(cmd, cwd=ROOT, stderr=subprocess.PIPE)
+    state = out / WORK_DIR / "state.json"
+    deadline = time.time() + 120
+    done = []
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            done = json.loads(state.read_text())["done"]
+        except (OSError, ValueError):
+            done = []
+        if 1 <= len(done) < 8:
+            break
+        time.sleep(0.05)
+    assert proc.poll() is None, f"the run ended before it could be killed: {proc.stderr.read().decode()[-500:]}"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not list(out.glob("*.png")), "no image under a final name before the run finished"
+    assert main(["reconstruct", str(row_folder), "-o", str(out)] + ARGS) == 2  # needs --resume
+    assert main(["reconstruct", str(row_folder), "-o", str(out), "--resume"] + ARGS) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["memory"]["bands_resumed"] >= 1
+    assert _images(out) == _images(reference)
+    assert not (out / WORK_DIR).exists() and not list(out.glob(".*partial*"))
+
+
+def test_a_full_disk_is_one_line_leaves_no_partial_image_and_resumes(reference, row_folder, tmp_path, monkeypatch,
+                                                                     capsys):
+    import lfcl.stream as stream
+
+    out = tmp_path / "out"
+    real = stream._ensure_space
+    calls = []
+
+    def full_after_three(folder, needed, what):
+        calls.append(what)
+        if len(calls) > 3:
+            raise OSError(errno.ENOSPC, "No space left on device", str(what))
+        real(folder, needed, what)
+
+    monkeypatch.setattr(stream, "_ensure_space", full_after_three)
+    assert main(["reconstruct", str(row_folder), "-o", str(out)] + ARGS) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("lfcl: error: ") and "no space left" in err[-1] and "--resume" in err[-1]
+    assert "Traceback" not in "".join(err)
+    assert len(_images(out)) == 3 and not list(out.glob(".*partial*"))  # three complete, nothing half-written
+    monkeypatch.setattr(stream, "_ensure_space", real)  # space freed
+    assert main(["reconstruct", str(row_folder), "-o", str(out), "--resume"] + ARGS) == 0
+    assert _images(out) == _images(reference)
+
+
+def test_a_disk_too_small_for_the_work_store_fails_before_any_work(row_folder, tmp_path, monkeypatch, capsys):
+    import lfcl.stream as stream
+
+    def no_space(fd, size):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(stream, "_allocate", no_space)
+    out = tmp_path / "out"
+    assert main(["reconstruct", str(row_folder), "-o", str(out)] + ARGS) == 2
+    assert "no space left" in capsys.readouterr().err
+    assert not (out / WORK_DIR).exists() and not list(out.iterdir())
+
+
+def test_memory_budgets_are_parsed_and_checked(row_folder, tmp_path, capsys):
+    assert parse_memory("2GB") == 2_000_000_000 and parse_memory("512M") == 512_000_000
+    with pytest.raises(ValueError, match="expected a size"):
+        parse_memory("lots")
+    out = tmp_path / "out"
+    args = [a for a in ARGS if a not in ("--band-rows", "6")]
+    assert main(["reconstruct", str(row_folder), "-o", str(out), "--memory", "20MB"] + args) == 2
+    assert "too little" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    pytest.importorskip("distributed")
+    from lfcl.distributed import local_cluster
+
+    client = local_cluster(2)
+    yield client
+    client.close()
+    client.cluster.close()
+
+
+def test_two_dask_workers_give_the_single_process_result(reference, row_folder, tmp_path, cluster):
+    from lfcl.io import output_names
+    from lfcl.jobs import run_row
+
+    folder = read_folder(row_folder, load=False)
+    out = tmp_path / "out"
+    out.mkdir()
+    job = run_row(folder.files, out, output_names(folder, 2), 2, disparity=(0, 2), client=cluster,
+                  options=dict(quality="fast", rows_per_block=6))
+    assert _images(out) == _images(reference)
+    assert job.details["workers"] == 2 and sum(job.details["bands_on"].values()) == 8
+
+
+def test_a_worker_killed_mid_run_is_replaced_and_the_output_is_complete(reference, row_folder, tmp_path, cluster):
+    from lfcl.io import output_names
+    from lfcl.jobs import run_row
+
+    folder = read_folder(row_folder, load=False)
+    out = tmp_path / "out"
+    out.mkdir()
+    pids = list(cluster.run(os.getpid).values())
+    result = {}
+
+    def run():
+        result["job"] = run_row(folder.files, out, output_names(folder, 2), 2, disparity=(0, 2), client=cluster,
+                                options=dict(quality="fast", rows_per_block=3))
+
+    thread = threading.Thread(target=run)
+    thread.start()
+    state = out / WORK_DIR / "state.json"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        try:
+            if len(json.loads(state.read_text())["done"]) >= 1:
+                break
+        except (OSError, ValueError):
+            pass
+        time.sleep(0.02)
+    killed_while_running = thread.is_alive()
+    os.kill(pids[0], signal.SIGKILL)
+    thread.join(timeout=300)
+    assert "job" in result, "the run did not finish after a worker was killed"
+    assert killed_while_running
+    # the band height differs from the reference run's, so compare with a single-process run of the same bands
+    single = tmp_path / "single"
+    single.mkdir()
+    run_row(folder.files, single, output_names(folder, 2), 2, disparity=(0, 2),
+            options=dict(quality="fast", rows_per_block=3))
+    assert _images(out) == _images(single) and len(_images(out)) == 9
