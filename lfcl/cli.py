@@ -168,6 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--band-rows", type=_positive_int, help="image rows per band (default: from --memory)")
     r.add_argument("--resume", action="store_true",
                    help="finish an interrupted run in this output folder (the bands already done are kept)")
+    r.add_argument("--preview", action="store_true", help="also write preview.gif (a sweep) and epi.png")
     r.add_argument("--workers", type=_positive_int, help="solve bands on N local Dask worker processes")
     r.add_argument("--scheduler", help="solve bands on a running Dask cluster, e.g. tcp://HOST:8786")
     _add_solver_options(r)
@@ -179,6 +180,10 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--json", action="store_true", help="print the figures as one JSON object")
 
     sub.add_parser("devices", help="list OpenCL platforms and devices")
+
+    v = sub.add_parser("preview", help="an animated sweep through an output's views and an EPI picture")
+    v.add_argument("output", help="folder written by 'lfcl reconstruct'")
+    v.add_argument("--truth", help="the full row of views: adds the truth and the error to the EPI picture")
 
     c = sub.add_parser("cache", help="show (or --clear) lfcl's disk cache of frames")
     c.add_argument("--clear", action="store_true", help="delete every cached file")
@@ -205,6 +210,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_devices(args)
         if args.command == "cache":
             return cmd_cache(args)
+        if args.command == "preview":
+            return cmd_preview(args)
         if args.command == "demo":
             return cmd_demo(args)
     except (UserError, InputError, DisparityRangeError) as exc:
@@ -392,6 +399,10 @@ def cmd_reconstruct_row(args) -> int:
         "details": job.details,
     }
     _write_manifest(out_dir, manifest)
+    if args.preview:
+        from .preview import write_previews
+
+        write_previews(out_dir)
     new = sum(not r["captured"] for r in records)
     print(f"lfcl: wrote {len(records)} views ({new} new) to {out_dir} in {job.seconds:.1f} s on {job.device}; "
           f"peak memory {job.peak_rss / 1e6:.0f} MB (budget {job.memory_budget / 1e6:.0f} MB)", file=sys.stderr)
@@ -476,6 +487,10 @@ def cmd_reconstruct_grid(args) -> int:
         "seconds": round(result.seconds, 3),
     }
     _write_manifest(out_dir, manifest)
+    if args.preview:
+        from .preview import write_previews
+
+        write_previews(out_dir)
     new = sum(not r["captured"] for r in records)
     print(f"lfcl: wrote {len(records)} views ({new} new) to {out_dir} in {result.seconds:.1f} s"
           f"{f' on {first.device}' if first else ''}", file=sys.stderr)
@@ -598,6 +613,17 @@ def cmd_devices(args) -> int:
 
     text = list_devices()
     print(text)
+    return 0
+
+
+def cmd_preview(args) -> int:
+    from .preview import write_previews
+
+    out_dir = Path(args.output)
+    if not (out_dir / MANIFEST).is_file():
+        raise UserError(f"{out_dir}: no {MANIFEST}; give a folder written by 'lfcl reconstruct'")
+    written = write_previews(out_dir, Path(args.truth) if args.truth else None)
+    print(f"lfcl: wrote {out_dir / written['sweep']} and {out_dir / written['epi']}", file=sys.stderr)
     return 0
 
 

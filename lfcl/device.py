@@ -20,14 +20,22 @@ from typing import Any
 
 from .cache import register_clear
 
-__all__ = ["get_queue", "list_devices", "NoOpenCLError", "device_label", "has_fp64"]
+__all__ = ["get_queue", "list_devices", "NoOpenCLError", "device_label", "has_fp64", "check_device"]
 
 _INSTALL_HINT = (
     "no OpenCL platform found. Install one: 'pip install \"pyopencl[pocl]\"' brings PoCL, a CPU "
-    "device (it pairs only with the pyopencl wheel). For a GPU install its vendor driver; if a driver "
-    "is installed but not found, check OCL_ICD_VENDORS / /etc/OpenCL/vendors (PLATFORM_NOT_FOUND_KHR "
+    "device (Linux x86_64 only; it pairs only with the pyopencl wheel). For a GPU install its vendor driver; if a "
+    "driver is installed but not found, check OCL_ICD_VENDORS / /etc/OpenCL/vendors (PLATFORM_NOT_FOUND_KHR "
     "means the ICD loader found no platform). Or use --backend numpy."
 )
+
+
+def _install_hint() -> str:
+    vendors = os.environ.get("OCL_ICD_VENDORS")
+    if vendors:
+        return (_INSTALL_HINT + f" OCL_ICD_VENDORS is set ({vendors}): it replaces /etc/OpenCL/vendors and hides "
+                "the PoCL that comes with pyopencl's wheel; unset it to use PoCL.")
+    return _INSTALL_HINT
 
 
 class NoOpenCLError(RuntimeError):
@@ -51,9 +59,9 @@ def _platforms():
     try:
         platforms = cl.get_platforms()
     except cl.Error as exc:  # PLATFORM_NOT_FOUND_KHR
-        raise NoOpenCLError(_INSTALL_HINT) from exc
+        raise NoOpenCLError(_install_hint()) from exc
     if not platforms:
-        raise NoOpenCLError(_INSTALL_HINT)
+        raise NoOpenCLError(_install_hint())
     return platforms
 
 
@@ -73,7 +81,7 @@ def _select(spec: str | None):
     cl = _cl()
     devices = _all_devices()
     if not devices:
-        raise NoOpenCLError(_INSTALL_HINT)
+        raise NoOpenCLError(_install_hint())
     if spec is None:
         gpus = [d for d in devices if d[3].type & cl.device_type.GPU]
         return (gpus or devices)[0][3]
@@ -122,6 +130,75 @@ def get_queue(device: Any = None):
     if dev.int_ptr not in _DEVICE_QUEUES:
         _DEVICE_QUEUES[dev.int_ptr] = cl.CommandQueue(cl.Context([dev]))
     return _DEVICE_QUEUES[dev.int_ptr]
+
+
+_SELFTEST = """
+import sys
+import numpy as np
+import pyopencl as cl
+from lfcl.device import get_queue
+q = get_queue(sys.argv[1] if len(sys.argv) > 1 else None)
+prg = cl.Program(q.context, "__kernel void twice(__global float *x) { int i = get_global_id(0); x[i] = 2 * x[i]; }")
+prg = prg.build()
+a = np.arange(64, dtype=np.float32)
+buf = cl.Buffer(q.context, cl.mem_flags.READ_WRITE | cl.mem_flags.COPY_HOST_PTR, hostbuf=a)
+cl.Kernel(prg, "twice")(q, (64,), None, buf)
+out = np.empty_like(a)
+cl.enqueue_copy(q, out, buf)
+sys.exit(0 if np.array_equal(out, 2 * a) else 3)
+"""
+_CHECKED: set = set()
+
+
+def check_device(queue) -> None:
+    """Build and run a tiny kernel on the queue's device in a subprocess, once per device and
+    driver (remembered in the disk cache): PoCL links kernels with the system linker, and on a
+    machine without binutils/gcc the first launch aborts the whole process with no Python
+    exception.  A failure becomes a NoOpenCLError naming the fix."""
+    import json
+    import subprocess
+    import sys
+
+    from . import __version__
+    from .cache import cache_dir
+
+    dev = queue.device
+    key = f"{device_label(dev)} / lfcl {__version__}"
+    if key in _CHECKED or os.environ.get("LFCL_SKIP_DEVICE_CHECK"):
+        return
+    marker = cache_dir() / "devices-ok.json"
+    try:
+        known = set(json.loads(marker.read_text()))
+    except (OSError, ValueError):
+        known = set()
+    if key in known:
+        _CHECKED.add(key)
+        return
+    platforms = _cl().get_platforms()
+    pi = [p.int_ptr for p in platforms].index(dev.platform.int_ptr)
+    di = [d.int_ptr for d in dev.platform.get_devices()].index(dev.int_ptr)
+    try:
+        proc = subprocess.run([sys.executable, "-c", _SELFTEST, f"{pi}:{di}"], capture_output=True, text=True,
+                              timeout=300, env={**os.environ, "LFCL_SKIP_DEVICE_CHECK": "1"})
+        code, err = proc.returncode, proc.stderr
+    except subprocess.TimeoutExpired:
+        code, err = -1, "timed out after 300 s"
+    if code != 0:
+        tail = " ".join(err.strip().splitlines()[-2:])[-300:]
+        hint = ("PoCL compiles kernels with the system's linker: install gcc and binutils (e.g. 'apt-get install gcc')"
+                if "pocl" in dev.platform.name.lower() or "portable" in dev.platform.name.lower()
+                else "check the device's OpenCL driver")
+        detail = f": {tail}" if tail else ""
+        raise NoOpenCLError(f"device {dev.name.strip()!r} failed a test kernel (exit {code}{detail}); {hint}, "
+                            "or use --backend numpy")
+    _CHECKED.add(key)
+    try:
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        tmp = marker.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(sorted(known | {key})))
+        os.replace(tmp, marker)
+    except OSError:
+        pass
 
 
 def has_fp64(device) -> bool:

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .cache import context_cached
-from .device import device_label, get_queue, has_fp64
+from .device import check_device, device_label, get_queue, has_fp64
 from .epi import EPIPlan
 from .fft import PairFFT2D, pair_plan
 from .programs import REDUCTION_WG, get_kernel
@@ -296,6 +296,7 @@ class OpenCLSolver:
 
     def __init__(self, plan: EPIPlan, options: SolverOptions, precision: str, device: Any = None):
         self.queue = get_queue(device)
+        check_device(self.queue)
         self.device_name = device_label(self.queue.device)
         self.plan = plan
         self.options = options

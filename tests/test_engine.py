@@ -165,3 +165,36 @@ def test_guided_engine_reproduces_the_guided_reference(cl_queue, epi_problem):
             assert diff.max() < 1e-8
         else:
             assert diff.max() < 0.03 and np.percentile(diff, 99.9) < 2e-3
+
+
+def test_a_device_that_aborts_the_process_becomes_a_one_line_error(cl_queue, monkeypatch, tmp_path):
+    """PoCL without a system linker aborts at the first launch: the check runs in a subprocess."""
+    import lfcl.device as device
+
+    monkeypatch.setenv("LFCL_CACHE_DIR", str(tmp_path))
+    monkeypatch.delenv("LFCL_SKIP_DEVICE_CHECK", raising=False)
+    monkeypatch.setattr(device, "_CHECKED", set())
+    monkeypatch.setattr(device, "_SELFTEST", "import os; os.abort()")
+    with pytest.raises(device.NoOpenCLError, match="failed a test kernel.*or use --backend numpy"):
+        device.check_device(cl_queue)
+    assert not (tmp_path / "devices-ok.json").exists()
+    monkeypatch.setattr(device, "_SELFTEST", "import sys; sys.exit(0)")
+    device.check_device(cl_queue)  # a device that passes is remembered on disk
+    assert (tmp_path / "devices-ok.json").is_file()
+    monkeypatch.setattr(device, "_CHECKED", set())
+    monkeypatch.setattr(device, "_SELFTEST", "import os; os.abort()")
+    device.check_device(cl_queue)  # ... and not tested again
+
+
+def test_ocl_icd_vendors_is_named_when_no_platform_is_found(monkeypatch):
+    import pyopencl as cl
+
+    import lfcl.device as device
+
+    def no_platforms():
+        raise cl.Error("clGetPlatformIDs failed: PLATFORM_NOT_FOUND_KHR")
+
+    monkeypatch.setattr(cl, "get_platforms", no_platforms)
+    monkeypatch.setenv("OCL_ICD_VENDORS", "/nowhere")
+    with pytest.raises(device.NoOpenCLError, match="OCL_ICD_VENDORS is set .*/nowhere.* hides the PoCL"):
+        device.list_devices()

@@ -190,3 +190,26 @@ def test_a_worker_killed_mid_run_is_replaced_and_the_output_is_complete(referenc
     run_row(folder.files, single, output_names(folder, 2), 2, disparity=(0, 2),
             options=dict(quality="fast", rows_per_block=3))
     assert _images(out) == _images(single) and len(_images(out)) == 9
+
+
+def test_previews_are_written_and_listed(tmp_path):
+    import OpenImageIO as oiio
+
+    scene = make_scene(height=24, width=64, disparities=(0.0, 1.0), seed=2)
+    full = tmp_path / "full"
+    full.mkdir()
+    for k, view in enumerate(scene.views(np.arange(9) / 2)):
+        write_image(full / f"{k:04d}.png", np.rint(view * 255).astype(np.uint8))
+    out = tmp_path / "out"
+    assert main(["reconstruct", str(full), "-o", str(out), "--every", "2", "--preview"] + ARGS) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["preview"] == {"sweep": "preview.gif", "epi": "epi.png", "epi_panels": ["input rows",
+                                   "reconstruction"], "epi_image_row": 12}
+    gif = oiio.ImageInput.open(str(out / "preview.gif"))
+    frames = 0
+    while gif.seek_subimage(frames, 0):
+        frames += 1
+    gif.close()
+    assert frames == 9 + 7  # along the row and back
+    assert main(["preview", str(out), "--truth", str(full)]) == 0
+    assert json.loads((out / "manifest.json").read_text())["preview"]["epi_panels"][-1] == "error x4"
