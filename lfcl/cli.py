@@ -423,17 +423,21 @@ def _client(args):
 
 
 def cmd_reconstruct_grid(args) -> int:
-    from .grid import reconstruct_grid
-    from .io import grid_output_names, hci_disparity_range, read_grid
+    from .grid import parse_rates
+    from .io import grid_output_names, hci_disparity_range, read_grid, read_image
+    from .jobs import run_grid
 
     in_dir, out_dir = Path(args.input), Path(args.output)
-    folder = read_grid(in_dir, every=args.every, grid=args.grid)
-    _check_output_folder(out_dir, in_dir)
-    views = folder.loaded()
-    rows = _parse_rows(args.rows, views.shape[2])
-    cols = _parse_rows(args.cols, views.shape[3], "--cols")
-    views = views[:, :, rows, cols]
+    folder = read_grid(in_dir, every=args.every, grid=args.grid, load=False)
+    _check_output_folder(out_dir, in_dir, args.resume)
+    first = read_image(folder.files[0][0])
+    rows = _parse_rows(args.rows, first.shape[0])
+    cols = _parse_rows(args.cols, first.shape[1], "--cols")
     ey, ex = args.every
+    ry, rx = parse_rates(args.rate)
+    r, c = folder.shape
+    if (r < 2 and ry > 1) or (c < 2 and rx > 1):
+        raise UserError(f"{in_dir}: a {r} x {c} grid (after --every) cannot be interpolated at rate {ry}x{rx}")
     dh, dv = args.disparity, args.disparity_v
     sources = ["given (--disparity)" if dh else "estimated", "given (--disparity-v)" if dv else "estimated"]
     cfg = hci_disparity_range(in_dir) if folder.scheme == "hci" else None
@@ -442,58 +446,72 @@ def cmd_reconstruct_grid(args) -> int:
             dh, sources[0] = (cfg[0] * ex, cfg[1] * ex), f"parameters.cfg x {ex}"
         if dv is None:
             dv, sources[1] = (cfg[0] * ey, cfg[1] * ey), f"parameters.cfg x {ey}"
+    if args.order != "rows":
+        raise UserError("the streamed grid runs rows first (--order rows); lfcl.reconstruct_grid offers the "
+                        "other orders in memory")
     progress = not args.quiet and sys.stderr.isatty()
-    result = reconstruct_grid(views, args.rate, disparity=dh, disparity_v=dv, order=args.order,
-                              backend=args.backend, device=args.device, progress=progress, **solver_settings(args))
-    ry, rx = result.rates
-    print(f"lfcl: grid {folder.shape[0]}x{folder.shape[1]} -> {result.views.shape[0]}x{result.views.shape[1]} "
-          f"(rate {ry}x{rx}, {result.order} first); horizontal {result.disparity[0]:+.2f} .. "
-          f"{result.disparity[1]:+.2f} px ({sources[0]}), vertical {result.disparity_v[0]:+.2f} .. "
-          f"{result.disparity_v[1]:+.2f} px ({sources[1]})", file=sys.stderr)
     names = grid_output_names(folder, (ry, rx))
-    _start_output(out_dir)
-    flat = [(names[i][j], result.views[i, j]) for i in range(len(names)) for j in range(len(names[0]))]
-    _write_views(out_dir, flat, progress)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    if (out_dir / MANIFEST).exists():
+        (out_dir / MANIFEST).unlink()
+    memory = parse_memory(args.memory) if args.memory else default_memory()
+    client = _client(args)
+    key = {"input": [str(f.resolve()) for row in folder.files for f in row], "rate": [ry, rx],
+           "window": [rows.start, rows.stop, cols.start, cols.stop]}
+    try:
+        job = run_grid(folder.files, out_dir, names, (ry, rx), disparity=dh, disparity_v=dv, backend=args.backend,
+                       device=args.device, memory=memory, resume=args.resume, progress=progress, client=client,
+                       options=dict(solver_settings(args), rows_per_block=args.band_rows), key=key,
+                       window=(rows, cols))
+    finally:
+        if client is not None:
+            client.close()
+    passes = job.rows + job.columns
+    first_pass = passes[0]
+    dh_used = job.rows[0].disparity if job.rows else (0.0, 0.0)
+    dv_used = job.columns[0].disparity if job.columns else (0.0, 0.0)
+    print(f"lfcl: grid {r}x{c} -> {len(names)}x{len(names[0])} (rate {ry}x{rx}, rows first); horizontal "
+          f"{dh_used[0]:+.2f} .. {dh_used[1]:+.2f} px ({sources[0]}), vertical {dv_used[0]:+.2f} .. "
+          f"{dv_used[1]:+.2f} px ({sources[1]}); {len(passes)} passes", file=sys.stderr)
     records = []
-    positions = result.positions()
     for i in range(len(names)):
         for j in range(len(names[0])):
             captured = i % ry == 0 and j % rx == 0
-            rec = {"file": names[i][j], "position": [float(positions[i, j, 0]), float(positions[i, j, 1])],
-                   "captured": captured}
+            rec = {"file": names[i][j], "position": [i / ry, j / rx], "captured": captured}
             if captured:
                 rec["source_file"] = folder.files[i // ry][j // rx].name
             records.append(rec)
-    first = result.passes[0] if result.passes else None
     manifest = {
         "lfcl_version": __version__,
         "input": str(in_dir.resolve()),
-        "grid": {"input_shape": list(folder.shape), "output_shape": list(result.views.shape[:2]),
-                 "full_shape": list(folder.full_shape), "order": result.order},
+        "grid": {"input_shape": [r, c], "output_shape": [len(names), len(names[0])],
+                 "full_shape": list(folder.full_shape), "order": "rows"},
         "every": [ey, ex],
         "rows": [rows.start, rows.stop],
         "cols": [cols.start, cols.stop],
         "rate": [ry, rx],
         "views": records,
-        "disparity": {"min": result.disparity[0], "max": result.disparity[1], "source": sources[0],
+        "disparity": {"min": dh_used[0], "max": dh_used[1], "source": sources[0],
                       "unit": "px between consecutive input columns, positive = content moves toward smaller x"},
-        "disparity_v": {"min": result.disparity_v[0], "max": result.disparity_v[1], "source": sources[1],
+        "disparity_v": {"min": dv_used[0], "max": dv_used[1], "source": sources[1],
                         "unit": "px between consecutive input rows, positive = content moves toward smaller y"},
-        "parameters": dict(first.settings.describe() if first and first.settings else {},
-                           quality=first.quality if first else None),
-        "backend": first.backend if first else None,
-        "device": first.device if first else None,
-        "passes": len(result.passes),
-        "seconds": round(result.seconds, 3),
+        "parameters": dict(first_pass.settings.describe(), quality=first_pass.quality),
+        "backend": first_pass.backend,
+        "device": first_pass.device,
+        "passes": len(passes),
+        "seconds": round(job.seconds, 3),
+        "memory": {"budget_bytes": job.memory_budget, "peak_rss_bytes": job.peak_rss,
+                   "rows_per_band": [p.rows_per_band for p in passes]},
     }
     _write_manifest(out_dir, manifest)
     if args.preview:
         from .preview import write_previews
 
         write_previews(out_dir)
-    new = sum(not r["captured"] for r in records)
-    print(f"lfcl: wrote {len(records)} views ({new} new) to {out_dir} in {result.seconds:.1f} s"
-          f"{f' on {first.device}' if first else ''}", file=sys.stderr)
+    new = sum(not rec["captured"] for rec in records)
+    print(f"lfcl: wrote {len(records)} views ({new} new) to {out_dir} in {job.seconds:.1f} s on "
+          f"{first_pass.device}; peak memory {job.peak_rss / 1e6:.0f} MB (budget {job.memory_budget / 1e6:.0f} MB)",
+          file=sys.stderr)
     return 0
 
 

@@ -13,6 +13,7 @@ row pass over arrays.
 from __future__ import annotations
 
 import math
+import shutil
 import sys
 import time
 from collections.abc import Sequence
@@ -32,6 +33,7 @@ from .stream import (
     WORK_DIR,
     BandReader,
     RollingReader,
+    StoreColumns,
     WorkStore,
     band_rows,
     bands,
@@ -41,7 +43,7 @@ from .stream import (
     write_from_store,
 )
 
-__all__ = ["RowJob", "run_row", "MAP_CONTEXT"]
+__all__ = ["RowJob", "GridJob", "run_row", "run_pass", "run_grid", "MAP_CONTEXT"]
 
 MAP_CONTEXT = 8  # image rows above and below a band for the disparity matcher's windows
 
@@ -91,14 +93,36 @@ def run_row(files: Sequence[Path], out_dir: Path, names: Sequence[str], rate: in
     """
     from tqdm import tqdm
 
+    job, store = run_pass(lambda: BandReader(files, window), out_dir / WORK_DIR, rate, disparity=disparity,
+                          disparity_source=disparity_source, backend=backend, device=device, memory=memory,
+                          resume=resume, progress=progress, client=client, options=options, key=key)
+    wbar = tqdm(total=len(names), unit="view", desc="writing", file=sys.stderr, disable=not progress, leave=False)
+    try:
+        write_from_store(store, names, out_dir, progress=wbar)
+    finally:
+        wbar.close()
+    store.remove()
+    job.seconds = time.perf_counter() - job.details.pop("_start")
+    job.peak_rss = peak_rss_bytes()
+    return job
+
+
+def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, disparity_source: str = "given",
+             backend: str | None = None, device: Any = None, memory: int = int(2e9), resume: bool = False,
+             progress: bool = False, client=None, options: dict | None = None, key: dict | None = None,
+             label: str = "lfcl") -> tuple[RowJob, WorkStore]:
+    """One row pass: the views of ``open_source()`` (a :class:`BandReader` or
+    :class:`StoreColumns`, opened anew for each forward read) in bands through the row pass,
+    into a work store at ``store_root`` (returned; the caller writes images from it)."""
+    from tqdm import tqdm
+
     start = time.perf_counter()
     settings = Options(**(options or {}))
-    with BandReader(files, window) as probe:
-        h, w, c, dtype = probe.height, probe.width, probe.channels, probe.dtype
-    n = len(files)
+    with open_source() as probe:
+        h, w, c, dtype, n = probe.height, probe.width, probe.channels, probe.dtype, len(probe.files)
     drange = _parse_disparity(disparity)
     guided = settings.guide != "none"
-    sample = sample_rows(files, window=window) if drange is None or guided else None
+    sample = sample_rows(open_source()) if drange is None or guided else None
     if drange is None:
         from .disparity import estimate_disparity
 
@@ -126,7 +150,7 @@ def run_row(files: Sequence[Path], out_dir: Path, names: Sequence[str], rate: in
     if solver is not None and hasattr(solver, "prepare"):
         solver.prepare(spectra, guided)  # programs, filters and workspace now: they count against the budget
     planes = (solver.arrays_per_epi if solver is not None else 12) + 3
-    stored = WorkStore.stored_rows(out_dir / WORK_DIR) if resume else None
+    stored = WorkStore.stored_rows(store_root) if resume else None
     rows = settings.rows_per_block or stored or band_rows(
         memory, n_in=n, n_out=max(plan.output_views, plan.dense_rows if guided else 0), width=w, channels=c,
         epi_pixels=plan.epi_height * plan.epi_width, planes_per_epi=planes, height=h, itemsize=dtype.itemsize,
@@ -134,13 +158,13 @@ def run_row(files: Sequence[Path], out_dir: Path, names: Sequence[str], rate: in
     all_bands = list(bands(h, rows))
     store_key = dict(key or {}, rows=rows, height=h, width=w, channels=c, dtype=dtype.str, views=plan.output_views,
                      disparity=list(drange), settings=settings.describe())
-    store = WorkStore(out_dir / WORK_DIR, plan.output_views, h, w, c, dtype, store_key)
+    store = WorkStore(store_root, plan.output_views, h, w, c, dtype, store_key)
     done = store.open(resume)
     todo = [b for b in all_bands if tuple(b) not in done]
-    bar = tqdm(total=len(all_bands), initial=len(all_bands) - len(todo), unit="band", desc="lfcl", file=sys.stderr,
+    bar = tqdm(total=len(all_bands), initial=len(all_bands) - len(todo), unit="band", desc=label, file=sys.stderr,
                disable=not progress, leave=False)
-    reader = BandReader(files, window)
-    rolling = RollingReader(reader)
+    source = open_source()
+    rolling = RollingReader(source)
     native: dict = {}  # (y0, y1) -> the inputs' rows in their dtype, pasted back bit-exact
 
     def load(y0: int, y1: int):
@@ -162,7 +186,7 @@ def run_row(files: Sequence[Path], out_dir: Path, names: Sequence[str], rate: in
         store.mark_done(done)
         bar.update(1)
 
-    details: dict = {"frame_channels": spectra.channels}
+    details: dict = {"frame_channels": spectra.channels, "_start": start}
     try:
         if todo:
             if client is None:
@@ -177,19 +201,87 @@ def run_row(files: Sequence[Path], out_dir: Path, names: Sequence[str], rate: in
                 details.update(solve_bands(client, todo, load, save, plan=plan, settings=settings, channels=c,
                                            data_range=data_range, sigma=sigma, backend=backend))
     finally:
-        reader.close()
+        source.close()
         bar.close()
-    wbar = tqdm(total=len(names), unit="view", desc="writing", file=sys.stderr, disable=not progress, leave=False)
-    try:
-        write_from_store(store, names, out_dir, progress=wbar)
-    finally:
-        wbar.close()
-    store.remove()
     backend_name = solver.name if solver is not None else "dask"
     device_name = solver.device_name if solver is not None else details.get("device", "dask workers")
-    return RowJob(plan, settings, drange, disparity_source, quality, backend_name, device_name, rows,
-                  len(all_bands), len(all_bands) - len(todo), time.perf_counter() - start, peak_rss_bytes(), memory,
-                  details)
+    job = RowJob(plan, settings, drange, disparity_source, quality, backend_name, device_name, rows,
+                 len(all_bands), len(all_bands) - len(todo), time.perf_counter() - start, peak_rss_bytes(), memory,
+                 details)
+    return job, store
+
+
+@dataclass
+class GridJob:
+    rows: list[RowJob]
+    columns: list[RowJob]
+    rates: tuple[int, int]
+    seconds: float
+    peak_rss: int
+    memory_budget: int
+
+
+def run_grid(files: Sequence[Sequence[Path]], out_dir: Path, names: Sequence[Sequence[str]], rates: tuple[int, int],
+             *, disparity=None, disparity_v=None, backend: str | None = None, device: Any = None,
+             memory: int = int(2e9), resume: bool = False, progress: bool = False, client=None,
+             options: dict | None = None, key: dict | None = None,
+             window: tuple[slice, slice] | None = None) -> GridJob:
+    """A grid of views, streamed: every captured row through the row pass into a work store,
+    then every column of the dense rows (read from those stores as transposed bands) into a
+    second one, then the images (rows first: TPAMI 2018 Fig. 6a).  Memory is bounded as for a
+    row; each pass resumes on its own."""
+    from tqdm import tqdm
+
+    start = time.perf_counter()
+    ry, rx = rates
+    work = out_dir / WORK_DIR
+    r = len(files)
+    row_jobs, row_stores = [], []
+    for i in range(r):
+        if rx > 1:
+            job, store = run_pass(lambda i=i: BandReader(files[i], window), work / f"row_{i:03d}", rx,
+                                  disparity=disparity, backend=backend, device=device, memory=memory, resume=resume,
+                                  progress=progress, client=client, options=options,
+                                  key=dict(key or {}, pass_=f"row {i}"), label=f"row {i + 1}/{r}")
+            row_jobs.append(job)
+        else:  # no horizontal interpolation: the captured row itself
+            store = _copy_to_store(files[i], work / f"row_{i:03d}", window, resume)
+        row_stores.append(store)
+    cols = row_stores[0].views
+    col_jobs, col_stores = [], []
+    for j in range(cols):
+        job, store = run_pass(lambda j=j: StoreColumns([(s, j) for s in row_stores]), work / f"col_{j:03d}", ry,
+                              disparity=disparity_v, backend=backend, device=device, memory=memory, resume=resume,
+                              progress=progress, client=client, options=options,
+                              key=dict(key or {}, pass_=f"column {j}"), label=f"column {j + 1}/{cols}")
+        col_jobs.append(job)
+        col_stores.append(store)
+    total = sum(len(row) for row in names)
+    wbar = tqdm(total=total, unit="view", desc="writing", file=sys.stderr, disable=not progress, leave=False)
+    try:
+        for j, store in enumerate(col_stores):
+            write_from_store(store, [names[i][j] for i in range(len(names))], out_dir, progress=wbar, transposed=True)
+    finally:
+        wbar.close()
+    for s in row_stores + col_stores:
+        s.remove()
+    shutil.rmtree(work, ignore_errors=True)
+    return GridJob(row_jobs, col_jobs, rates, time.perf_counter() - start, peak_rss_bytes(), memory)
+
+
+def _copy_to_store(files: Sequence[Path], root: Path, window, resume: bool) -> WorkStore:
+    """The captured views of a row into a work store as they are (a grid with no horizontal rate)."""
+    with BandReader(files, window) as reader:
+        store = WorkStore(root, len(files), reader.height, reader.width, reader.channels, reader.dtype,
+                          {"copy": [str(f) for f in files]})
+        done = store.open(resume)
+        for y0, y1 in bands(reader.height, 64):
+            band = reader.read(y0, y1)
+            if (y0, y1) not in done:
+                store.write_band(y0, y1, band)
+                done.add((y0, y1))
+        store.mark_done(done)
+    return store
 
 
 def _maps(floats: np.ndarray, search: int, settings: Options, norm) -> np.ndarray:

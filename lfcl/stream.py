@@ -29,8 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["BandReader", "WorkStore", "band_rows", "peak_rss_bytes", "current_rss_bytes", "write_from_store",
-           "default_memory", "parse_memory", "WORK_DIR"]
+__all__ = [
+    "BandReader", "StoreColumns", "RollingReader", "WorkStore", "sample_rows", "band_rows", "peak_rss_bytes",
+    "current_rss_bytes", "write_from_store", "default_memory", "parse_memory", "WORK_DIR",
+]
 
 WORK_DIR = ".lfcl-work"
 
@@ -300,9 +302,10 @@ def _low_on_space(folder: Path) -> bool:
 
 
 def write_from_store(store: WorkStore, names: Sequence[str], out_dir: Path, rows_per_write: int = 64,
-                     progress=None) -> None:
+                     progress=None, transposed: bool = False) -> None:
     """Every output view from the store, scanlines in increasing order, under a temporary
-    name renamed when complete and only after it was read back intact."""
+    name renamed when complete and only after it was read back intact.  ``transposed``: the
+    store holds the images transposed (a grid's vertical pass)."""
     import OpenImageIO as oiio
 
     types = {np.dtype(np.uint8): oiio.UINT8, np.dtype(np.uint16): oiio.UINT16,
@@ -311,16 +314,19 @@ def write_from_store(store: WorkStore, names: Sequence[str], out_dir: Path, rows
         final = out_dir / name
         tmp = final.with_name(f".{final.stem}.partial{final.suffix}")
         data = store.view(k)
+        if transposed:
+            data = np.swapaxes(data, 0, 1)
+        height, width = data.shape[:2]
         # the raw size plus a little: compressed formats are smaller, PNG adds a byte per row
         _ensure_space(out_dir, int(store.height * store.row_bytes * 1.01) + (64 << 10), final)
         out = oiio.ImageOutput.create(str(tmp))
         if out is None:
             raise OSError(f"{final}: no writer for this format ({oiio.geterror()})")
         try:
-            spec = oiio.ImageSpec(store.width, store.height, store.channels, types[np.dtype(store.dtype)])
+            spec = oiio.ImageSpec(width, height, store.channels, types[np.dtype(store.dtype)])
             if not out.open(str(tmp), spec):
                 raise OSError(f"{final}: cannot open for writing ({out.geterror()})")
-            for y0, y1 in bands(store.height, rows_per_write):
+            for y0, y1 in bands(height, rows_per_write):
                 if not out.write_scanlines(y0, y1, 0, np.ascontiguousarray(data[y0:y1])):
                     raise OSError(errno.ENOSPC if "space" in out.geterror().lower() else errno.EIO,
                                   f"{final}: write failed ({out.geterror()})")
@@ -364,13 +370,37 @@ class RollingReader:
         return self.buffer[:, y0 - self.start : y1 - self.start]
 
 
-def sample_rows(files: Sequence[Path], rows: int = 256, window: tuple[slice, slice] | None = None) -> np.ndarray:
+class StoreColumns:
+    """Views kept in work stores, read as bands of image *columns* with each image transposed
+    (y becomes x): the vertical pass of a grid reads the row pass's results this way."""
+
+    def __init__(self, views: Sequence[tuple[WorkStore, int]]):
+        self.views = list(views)
+        store = self.views[0][0]
+        self.height, self.width, self.channels, self.dtype = store.width, store.height, store.channels, store.dtype
+        self.files = [s.path(k) for s, k in self.views]
+
+    def read(self, y0: int, y1: int) -> np.ndarray:
+        return np.stack([np.swapaxes(np.asarray(s.view(k)[:, y0:y1]), 0, 1) for s, k in self.views])
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def sample_rows(source, rows: int = 256) -> np.ndarray:
     """Every k-th image row of the views (at most ``rows`` of them), read in one forward pass:
-    enough for the disparity-range estimate and the guide's photo-consistency scale."""
-    with BandReader(files, window) as reader:
+    enough for the disparity-range estimate and the guide's photo-consistency scale.
+    ``source``: a :class:`BandReader` or :class:`StoreColumns` (consumed: read from the top)."""
+    with source as reader:
         step = max(1, reader.height // rows)
         keep = np.arange(0, reader.height, step)
-        out = np.empty((len(files), len(keep), reader.width, reader.channels), reader.dtype)
+        out = np.empty((len(reader.files), len(keep), reader.width, reader.channels), reader.dtype)
         i = 0
         for y0, y1 in bands(reader.height, 64):
             band = reader.read(y0, y1)
