@@ -129,6 +129,24 @@ def solver_options(settings: Options) -> SolverOptions:
                          init=settings.init)
 
 
+def resolve_plan(n: int, width: int, rate: int, drange: tuple[float, float], settings: Options, guided: bool
+                 ) -> tuple[EPIPlan, Options, str | None]:
+    """The EPI plan for the range, and the settings with the preset's choices filled in
+    (iterations, first threshold, shear; guide "dibr" or "none").  The third value is the
+    preset that set the iterations (None when they were given)."""
+    plan = plan_epis(n, width, rate, drange[0], drange[1], scales=settings.scales, dense_step=settings.dense_step,
+                     fft_size=settings.fft_size, min_height=settings.min_height, shear=settings.shear or "lanczos6")
+    explicit = settings.iterations is not None
+    chosen = preset(settings.quality, settings.method, plan.scales, guided)
+    settings = settings.replace(
+        guide="dibr" if guided else "none",
+        iterations=settings.iterations if explicit else chosen.iterations,
+        lambda_max=settings.lambda_max if settings.lambda_max is not None else chosen.lambda_max,
+        shear=plan.shear,
+    )
+    return plan, settings, (None if explicit else settings.quality)
+
+
 def _rows_per_block(plan: EPIPlan, channels: int, budget_bytes: float, arrays_per_epi: int) -> int:
     per_epi = plan.epi_height * plan.epi_width * 4 * arrays_per_epi
     return max(1, int(budget_bytes // (per_epi * channels)))
@@ -183,21 +201,11 @@ def reconstruct_with_info(
         source = "estimated"
     n, h, w, c = arr.shape
     guided = settings.guide != "none" or disparity_maps is not None
-    explicit_iterations = settings.iterations is not None
-    plan = plan_epis(n, w, rate, drange[0], drange[1], scales=settings.scales, dense_step=settings.dense_step,
-                     fft_size=settings.fft_size, min_height=settings.min_height, shear=settings.shear or "lanczos6")
-    chosen = preset(settings.quality, settings.method, plan.scales, guided)
-    settings = settings.replace(
-        guide="dibr" if guided else "none",
-        iterations=settings.iterations if explicit_iterations else chosen.iterations,
-        lambda_max=settings.lambda_max if settings.lambda_max is not None else chosen.lambda_max,
-        shear=plan.shear,
-    )
+    plan, settings, quality = resolve_plan(n, w, rate, drange, settings, guided)
     if settings.luma_only and c != 3:
         raise ValueError(f"luma_only needs RGB views (3 channels), got {c}")
     options_ = solver_options(settings)
     solver = make_solver(backend, device, plan, options_, settings.precision)
-    quality = None if explicit_iterations else settings.quality
     if rate == 1:
         return Reconstruction(_restore_layout(arr.copy(), ndim, channel_axis), plan, drange, source, options_, quality,
                               settings.precision, solver.name, solver.device_name, time.perf_counter() - start,

@@ -23,11 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from .api import _parse_disparity, plan_spectra, solver_options
-from .epi import EPIPlan, plan_epis
+from .api import _parse_disparity, plan_spectra, resolve_plan, solver_options
+from .epi import EPIPlan
 from .options import Options
 from .pipeline import RowPass, from_float, run_blocks, to_float
-from .presets import preset
 from .solvers import make_solver
 from .stream import (
     WORK_DIR,
@@ -66,20 +65,6 @@ class RowJob:
     peak_rss: int
     memory_budget: int
     details: dict = field(default_factory=dict)
-
-
-def _resolve(n: int, w: int, rate: int, drange, settings: Options, guided: bool):
-    plan = plan_epis(n, w, rate, drange[0], drange[1], scales=settings.scales, dense_step=settings.dense_step,
-                     fft_size=settings.fft_size, min_height=settings.min_height, shear=settings.shear or "lanczos6")
-    explicit = settings.iterations is not None
-    chosen = preset(settings.quality, settings.method, plan.scales, guided)
-    settings = settings.replace(
-        guide="dibr" if guided else "none",
-        iterations=settings.iterations if explicit else chosen.iterations,
-        lambda_max=settings.lambda_max if settings.lambda_max is not None else chosen.lambda_max,
-        shear=plan.shear,
-    )
-    return plan, settings, (None if explicit else settings.quality)
 
 
 def run_row(files: Sequence[Path], out_dir: Path, names: Sequence[str], rate: int, *, disparity=None,
@@ -129,7 +114,7 @@ def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, dispar
         assert sample is not None
         drange = estimate_disparity(sample)
         disparity_source = "estimated from the input views"
-    plan, settings, quality = _resolve(n, w, rate, drange, settings, guided)
+    plan, settings, quality = resolve_plan(n, w, rate, drange, settings, guided)
     spectra = plan_spectra(plan, settings.frame, settings.frame_density, settings.dual)
     solver_opts = solver_options(settings)
     solver = make_solver(backend, device, plan, solver_opts, settings.precision) if client is None else None
