@@ -9,7 +9,8 @@ Variants, all through lfcl.reconstruct with the range 0 .. D given:
 
 * "published frame, unguided": the authors' frame, today's unguided solve (balanced preset);
 * "tight frame, unguided": lfcl's tight frame (lfcl/tightframe.py), density 2;
-* "guided (default)": the default, disparity-guided solve.
+* "guided (default)": the default, disparity-guided solve;
+* "guided, refined maps": the same with the sub-pixel refinement of its disparity maps.
 
     python bench/slopes.py                     # D = 4, 8, 16, 32; both textures
     python bench/slopes.py --steps 8 --dense 4,8 --textures broadband
@@ -31,29 +32,16 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import lfcl  # noqa: E402
+from lfcl.guide import GuideOptions  # noqa: E402
 from lfcl.metrics import psnr  # noqa: E402
+from lfcl.synthetic import layer_views  # noqa: E402
 
 VARIANTS = {
     "published frame, unguided": dict(guide="none", frame="authors"),
     "tight frame, unguided": dict(guide="none", frame="tight", frame_density=2.0),
     "guided (default)": dict(),
+    "guided, refined maps": dict(guide_options=GuideOptions(refine_maps=True)),
 }
-
-
-def texture_views(d: float, n: int, rate: int, kind: str, rows: int = 8, width: int = 160, seed: int = 0):
-    """Views (views, rows, width) in [0, 1] of one layer at disparity d px between inputs."""
-    rng = np.random.default_rng(seed)
-    pos = np.arange((n - 1) * rate + 1) / rate
-    x = np.arange(width)[None, :]
-    out = np.zeros((len(pos), rows, width))
-    for r in range(rows):
-        f = rng.uniform(0.01, 0.45, 40)
-        a = rng.uniform(0.5, 1.0, 40) * (0.05 / f if kind == "natural" else 1.0)
-        a /= np.sqrt((a**2).sum() / 2) * 4  # standard deviation 1/8: mostly within [0.1, 0.9]
-        ph = rng.uniform(0, 2 * np.pi, 40)
-        for k, p in enumerate(pos):
-            out[k, r] = 0.5 + (a[:, None] * np.cos(2 * np.pi * f[:, None] * (x + p * d) + ph[:, None])).sum(0)
-    return out.astype(np.float32)
 
 
 def sweep(dense: int, kind: str, steps: float, n: int) -> dict:
@@ -64,7 +52,7 @@ def sweep(dense: int, kind: str, steps: float, n: int) -> dict:
     for name, opts in VARIANTS.items():
         values, t0 = [], time.perf_counter()
         for d in ds:
-            truth = texture_views(float(d), n, rate, kind)
+            truth = layer_views(float(d), n, rate, kind)
             out = lfcl.reconstruct(truth[::rate], rate, disparity=(0, dense), **opts)
             values.append(float(np.mean([psnr(out[k][:, border:-border], truth[k][:, border:-border], 1.0)
                                          for k in range(len(truth)) if k % rate])))

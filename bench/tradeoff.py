@@ -48,7 +48,7 @@ DEFAULT_SWEEP_CASES = "hci_backgammon_row4:2,hci_backgammon_row4:4,lytro_2067_ro
 ALL_CASES = ("synthetic:2,synthetic:4,lytro_2067_row05:2,lytro_2067_row05:4,hci_backgammon_row4:2,"
              "stanford_amethyst_row00:2,hci_backgammon_row4:4,hci_tower_row4:2,stanford_amethyst_row00:4,"
              "hci_tower_row4:4,stanford_amethyst_row00:8")  # cheapest first: partial runs still cover many
-PRESET_POINTS = ["fast", "balanced", "best", "balanced luma-only", "best stop 1e-2"]
+PRESET_POINTS = ["today balanced", "fast", "balanced", "best", "balanced GT maps"]
 
 # the guided solve (lfcl.guide): DIBR render as start and soft data, Lanczos-6 shears; the
 # bench passes lfcl the same per-view maps as the DIBR baseline ("maps": which ones)
@@ -56,7 +56,14 @@ _GUIDE = dict(shear="lanczos6", lambda_max=0.5, guide="dibr",
               guide_options=GuideOptions(sigma=0.005, adaptive=4.0, keep=1.0), maps="estimated")
 
 POINTS = {
-    "today balanced": dict(quality="balanced", shear="cubic"),
+    # the defaults before the guided solve (commit 9919d92): unguided, Keys cubic shears
+    "today balanced": dict(quality="balanced", shear="cubic", guide="none", frame="authors"),
+    # the presets as they are now (guided); lfcl gets the same per-view maps as the DIBR baseline
+    "fast": dict(quality="fast", maps="estimated"),
+    "balanced": dict(quality="balanced", maps="estimated"),
+    "best": dict(quality="best", maps="estimated"),
+    "balanced GT maps": dict(quality="balanced", maps="ground truth"),
+    "balanced unguided": dict(quality="balanced", guide="none"),
     "guided 5": dict(_GUIDE, iterations=5),
     "guided 10": dict(_GUIDE, iterations=10),
     "guided 20": dict(_GUIDE, iterations=20),
@@ -64,9 +71,6 @@ POINTS = {
     "guided 20 GT maps": dict(_GUIDE, iterations=20, maps="ground truth"),
     "guided 20 tight": dict(_GUIDE, iterations=20, frame="tight", frame_density=1.0),
     "guided 20 no keep": dict(_GUIDE, iterations=20, guide_options=GuideOptions(sigma=0.005, adaptive=4.0)),
-    "fast": dict(quality="fast"),
-    "balanced": dict(quality="balanced"),
-    "best": dict(quality="best"),
     "balanced luma-only": dict(quality="balanced", luma_only=True),
     "best stop 1e-2": dict(quality="best", tolerance=1e-2),
     "best stop 3e-3": dict(quality="best", tolerance=3e-3),

@@ -103,13 +103,19 @@ def _parse_disparity(disparity: DisparityArg) -> tuple[float, float] | None:
     return values[0], values[1]
 
 
-def plan_spectra(plan: EPIPlan, frame: str = "authors", density: float = 2.0, dual: str = "stabilised"
-                 ) -> FrameSpectra:
+def plan_spectra(plan: EPIPlan, frame: str | None = "authors", density: float = 2.0, dual: str = "stabilised"
+                 ) -> FrameSpectra | list[FrameSpectra]:
     """The frame's spectra at the plan's EPI size: the authors' construction (``dual``
     "stabilised" or as published, "authors") or lfcl's tight frame fitted to the plan's
-    disparity range (:mod:`lfcl.tightframe`, ``density`` directions per px at the finest scale)."""
+    disparity range (:mod:`lfcl.tightframe`, ``density`` directions per px at the finest
+    scale); "ensemble": both, as a list (the row pass averages their solves)."""
     shape = (plan.epi_height, plan.epi_width)
-    if frame == "authors":
+    if frame == "ensemble":
+        first = plan_spectra(plan, "authors", density, dual)
+        second = plan_spectra(plan, "tight", density, dual)
+        assert isinstance(first, FrameSpectra) and isinstance(second, FrameSpectra)
+        return [first, second]
+    if frame in (None, "authors"):
         return frame_spectra(plan.scales, shape, dual == "stabilised")
     if frame == "tight":
         from .tightframe import directions_per_scale, tight_frame_spectra
@@ -119,6 +125,11 @@ def plan_spectra(plan: EPIPlan, frame: str = "authors", density: float = 2.0, du
         dirs = tuple(directions_per_scale(plan.scales, max(drange, 1.0), density))
         return tight_frame_spectra(plan.scales, shape, slope, dirs)
     raise ValueError(f"frame must be 'authors' or 'tight', got {frame!r}")
+
+
+def frame_channels(spectra: FrameSpectra | list[FrameSpectra]) -> int:
+    """Channels of a frame (of an ensemble: of all its frames together)."""
+    return sum(s.channels for s in spectra) if isinstance(spectra, list) else spectra.channels
 
 
 def solver_options(settings: Options) -> SolverOptions:
@@ -143,6 +154,7 @@ def resolve_plan(n: int, width: int, rate: int, drange: tuple[float, float], set
         iterations=settings.iterations if explicit else chosen.iterations,
         lambda_max=settings.lambda_max if settings.lambda_max is not None else chosen.lambda_max,
         shear=plan.shear,
+        frame=settings.frame or chosen.frame,
     )
     return plan, settings, (None if explicit else settings.quality)
 
@@ -243,8 +255,8 @@ def reconstruct_with_info(
         waited = run_blocks(row_pass, ((y0, min(h, y0 + block_rows)) for y0 in range(0, h, block_rows)), load, store)
     finally:
         bar.close()
-    details = {"solve_wait_seconds": round(waited, 3), "rows_per_block": block_rows, "frame_channels": spectra.channels,
-               "guided": guided}
+    details = {"solve_wait_seconds": round(waited, 3), "rows_per_block": block_rows,
+               "frame_channels": frame_channels(spectra), "guided": guided}
     details.update(solver.details())
     return Reconstruction(_restore_layout(out, ndim, channel_axis), plan, drange, source, options_, quality,
                           settings.precision, solver.name, solver.device_name, time.perf_counter() - start, details,

@@ -303,18 +303,19 @@ class OpenCLSolver:
         self.precision = precision
         if precision == "float64" and not has_fp64(self.queue.device):
             raise ValueError(f"device {self.queue.device.name.strip()} has no float64 support; use float32")
-        self._engine: _Engine | None = None
+        self._engines: dict = {}  # one per frame (an ensemble solves with two)
         self._build_seconds = 0.0
 
     def _engine_for(self, spectra: FrameSpectra) -> _Engine:
-        if self._engine is None:
+        if spectra.key not in self._engines:
             import time
 
             t0 = time.perf_counter()
             mask = self.plan.mask()[:, 0]
-            self._engine = _Engine(self.queue, spectra, self.options, self.precision, mask, self.plan.known_rows)
-            self._build_seconds = time.perf_counter() - t0
-        return self._engine
+            self._engines[spectra.key] = _Engine(self.queue, spectra, self.options, self.precision, mask,
+                                                 self.plan.known_rows)
+            self._build_seconds += time.perf_counter() - t0
+        return self._engines[spectra.key]
 
     def solve(self, data: np.ndarray, spectra: FrameSpectra, guide=None) -> np.ndarray:
         return self._engine_for(spectra).solve(data, guide=guide)

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .api import _parse_disparity, plan_spectra, resolve_plan, solver_options
+from .api import _parse_disparity, frame_channels, plan_spectra, resolve_plan, solver_options
 from .epi import EPIPlan
 from .options import Options
 from .pipeline import RowPass, from_float, run_blocks, to_float
@@ -171,7 +171,7 @@ def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, dispar
         store.mark_done(done)
         bar.update(1)
 
-    details: dict = {"frame_channels": spectra.channels, "_start": start}
+    details: dict = {"frame_channels": frame_channels(spectra), "_start": start}
     try:
         if todo:
             if client is None:

@@ -24,7 +24,7 @@ PRECISIONS = ("float32", "float64")
 SCHEDULES = ("linear", "exponential")
 INITS = ("interp", "lowpass")
 FFT_SIZES = ("smooth", "pow2")
-FRAMES = ("authors", "tight")
+FRAMES = ("authors", "tight", "ensemble")
 DUALS = ("stabilised", "authors")
 GUIDES = ("dibr", "none")
 
@@ -69,7 +69,7 @@ class Options:
     rows_per_block: int | None = None
     memory_budget: float = 512e6  # bytes of host memory for the EPIs of one block
     dual: str = "stabilised"  # authors' frame: stabilised dual, or "authors" as published
-    frame: str = "authors"
+    frame: str | None = None  # authors | tight | ensemble (the mean of both solves); None: from the preset
     frame_density: float = 2.0  # tight frame: directions per px of disparity at the finest scale
     luma_only: bool = False
     guide: str | None = None  # "dibr": disparity-guided solve; None / "none": plain; preset decides if None
@@ -87,7 +87,8 @@ class Options:
             _choice("shear", self.shear, SHEARS)
         _choice("fft_size", self.fft_size, FFT_SIZES)
         _choice("dual", self.dual, DUALS)
-        _choice("frame", self.frame, FRAMES)
+        if self.frame is not None:
+            _choice("frame", self.frame, FRAMES)
         if self.guide is not None:
             _choice("guide", self.guide, GUIDES)
         _number("iterations", self.iterations, minimum=1, integer=True, optional=True)

@@ -67,7 +67,8 @@ class RowPass:
     mode) solves the Cb / Cr EPIs.  ``data_range`` (per channel) scales the guide's photo-consistency.
     """
 
-    def __init__(self, plan: EPIPlan, spectra: FrameSpectra, solver, *, channels: int, guide: GuideOptions | None,
+    def __init__(self, plan: EPIPlan, spectra: FrameSpectra | list[FrameSpectra], solver, *, channels: int,
+                 guide: GuideOptions | None,
                  luma_only: bool = False, chroma_solver=None, data_range: float | np.ndarray = 1.0,
                  sigma: float | None = None):
         self.plan = plan
@@ -140,14 +141,23 @@ class RowPass:
 
     # -- device side (runs in the worker thread) --------------------------------------------
     def solve(self, block: Block) -> np.ndarray:
+        """The solved EPIs; with several frames (an ensemble) the mean of their solves: the
+        solves' errors are partly independent, and every later step is linear but the clip."""
+        members = self.spectra if isinstance(self.spectra, list) else [self.spectra]
+        solved = self._solve_with(members[0], block)
+        for spectra in members[1:]:
+            solved = solved + self._solve_with(spectra, block)
+        return solved / len(members) if len(members) > 1 else solved
+
+    def _solve_with(self, spectra: FrameSpectra, block: Block) -> np.ndarray:
         if self.chroma_solver is None:
-            return self.solver.solve(block.data, self.spectra, block.guidance)
+            return self.solver.solve(block.data, spectra, block.guidance)
         solved = np.empty_like(block.data)  # EPIs ordered (row, channel): Y, Cb, Cr, Y, ...
         luma = np.zeros(len(block.data), dtype=bool)
         luma[:: self.channels] = True
         for sel, which in ((luma, self.solver), (~luma, self.chroma_solver)):
             g = None if block.guidance is None else tuple(np.ascontiguousarray(a[sel]) for a in block.guidance)
-            solved[sel] = which.solve(np.ascontiguousarray(block.data[sel]), self.spectra, g)
+            solved[sel] = which.solve(np.ascontiguousarray(block.data[sel]), spectra, g)
         return solved
 
 

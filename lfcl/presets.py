@@ -30,11 +30,13 @@ _PLAIN_ITERATIONS = {
     "best": (20, 100, 150),
 }
 # guided solve: DORE iterations by frame scales J: (J <= 2, J = 3, J >= 4); at J <= 2 five
-# iterations were within 0.1 dB of twenty on every case, at J >= 4 twenty gained 0.4-1.0 dB over five
+# iterations were within 0.1 dB of twenty on every case, at J >= 4 twenty gained 0.4-2.9 dB over five
+# and forty were no better than twenty (32-row bands, README); "best" spends its time on a second
+# frame instead (the mean of two solves, twice the work)
 _GUIDED_ITERATIONS = {
     "fast": (3, 5, 5),
     "balanced": (8, 15, 20),
-    "best": (16, 30, 40),
+    "best": (16, 20, 20),
 }
 QUALITIES = tuple(_PLAIN_ITERATIONS)
 
@@ -48,6 +50,7 @@ class Preset:
     lambda_max: float
     shear: str
     guided: bool
+    frame: str = "authors"
 
 
 def preset_iterations(quality: str, method: str, scales: int, guided: bool = False) -> int:
@@ -60,6 +63,8 @@ def preset_iterations(quality: str, method: str, scales: int, guided: bool = Fal
 
 
 def preset(quality: str, method: str, scales: int, guided: bool) -> Preset:
-    """The preset's iterations, first threshold level and shear interpolation."""
+    """The preset's iterations, first threshold level, shear interpolation and frame ("best"
+    guided: the mean of the solves with the authors' frame and lfcl's tight frame)."""
+    frame = "ensemble" if guided and quality == "best" else "authors"
     return Preset(preset_iterations(quality, method, scales, guided), 0.5 if guided else 2.0,
-                  "lanczos6", guided)
+                  "lanczos6", guided, frame)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["LayeredScene", "make_scene"]
+__all__ = ["LayeredScene", "make_scene", "layer_views"]
 
 
 @dataclass
@@ -116,3 +116,23 @@ def make_scene(
             centre = (rng.uniform(0.3, 0.7) * height, rng.uniform(0.25, 0.75) * width)
         layers.append(_Layer(float(d), freqs, phases, amps, offset, centre, radius))
     return LayeredScene(height, width, layers, channels)
+
+
+def layer_views(disparity: float, n: int, rate: int, kind: str = "natural", rows: int = 8, width: int = 160,
+                seed: int = 0) -> np.ndarray:
+    """The dense row ((n - 1) rate + 1, rows, width) in [0, 1] of one unoccluded fronto-parallel
+    layer at ``disparity`` px between inputs (views 0, rate, 2 rate ... are the inputs), each
+    image row its own texture: a sum of 40 sinusoids up to 0.45 cycles/px, "broadband" (flat)
+    or "natural" (amplitude ~ 1/f), exactly shiftable (bench/slopes.py, tests)."""
+    rng = np.random.default_rng(seed)
+    pos = np.arange((n - 1) * rate + 1) / rate
+    x = np.arange(width)[None, :]
+    out = np.zeros((len(pos), rows, width))
+    for r in range(rows):
+        f = rng.uniform(0.01, 0.45, 40)
+        a = rng.uniform(0.5, 1.0, 40) * (0.05 / f if kind == "natural" else 1.0)
+        a /= np.sqrt((a**2).sum() / 2) * 4  # standard deviation 1/8: mostly within [0.1, 0.9]
+        ph = rng.uniform(0, 2 * np.pi, 40)
+        for k, p in enumerate(pos):
+            out[k, r] = 0.5 + (a[:, None] * np.cos(2 * np.pi * f[:, None] * (x + p * disparity) + ph[:, None])).sum(0)
+    return out.astype(np.float32)

@@ -12,11 +12,14 @@ from lfcl.synthetic import make_scene
 
 
 def test_presets_order_and_ratio():
+    from lfcl.presets import preset
+
     for scales in (1, 2, 3, 4, 5, 6):
         for guided in (False, True):
-            fast, balanced, best = (preset_iterations(q, "dore", scales, guided) for q in ("fast", "balanced", "best"))
-            assert fast < balanced < best
-            assert best >= 5 * fast  # the "fast at least 5x faster than best", in iterations
+            work = {q: p.iterations * (2 if p.frame == "ensemble" else 1)
+                    for q in ("fast", "balanced", "best") for p in [preset(q, "dore", scales, guided)]}
+            assert work["fast"] < work["balanced"] < work["best"]
+            assert work["best"] >= 5 * work["fast"]  # fast at least 5x cheaper than best, in solver iterations
     # more scales, more iterations (the frame's finer shears take longer to fill in)
     best = [preset_iterations("best", "dore", j) for j in (2, 3, 4)]
     assert best[2] > best[1] > best[0]
