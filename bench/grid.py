@@ -67,7 +67,7 @@ def main(argv=None) -> int:
         for order in args.orders.split(","):
             rows.append((f"lfcl {args.quality}, {order} first",
                          lambda order=order, inputs=inputs, step=step, rng=rng: reconstruct_grid(
-                             inputs, step, disparity=rng, disparity_v=rng, order=order, quality=args.quality).views))
+                             inputs, step, disparity=rng, disparity_v=rng, order=order, quality=args.quality)))
         for name, fn in rows:
             t0 = time.perf_counter()
             out = fn()

@@ -24,7 +24,7 @@ import numpy as np
 
 from .api import _parse_disparity, reconstruct_with_info
 
-__all__ = ["reconstruct_grid", "GridReconstruction", "parse_rates", "ORDERS"]
+__all__ = ["reconstruct_grid", "reconstruct_grid_with_info", "GridReconstruction", "parse_rates", "ORDERS"]
 
 ORDERS = ("rows", "columns", "mean")
 RateArg = Union[int, Sequence[int]]
@@ -97,7 +97,19 @@ def _pass_columns(grid: np.ndarray, rate: int, disparity, records: list, kw: dic
     return np.stack(out, axis=1)
 
 
-def reconstruct_grid(
+def reconstruct_grid(views: Any, rate: RateArg, **options: Any) -> np.ndarray:
+    """Synthesise the dense grid between a grid of captured views.
+
+    views: (r, c, H, W) grey or (r, c, H, W, C), row-major, top row first; rate: both ways,
+    or (vertical, horizontal).  Keywords: disparity / disparity_v ((dmin, dmax) in px between
+    consecutive input columns / rows; estimated when None), order ("rows", "columns",
+    "mean"), and :func:`lfcl.reconstruct`'s options.  Returns ((r - 1) ry + 1, (c - 1) rx + 1,
+    H, W[, C]) in the input's dtype, the captured views unchanged.
+    """
+    return reconstruct_grid_with_info(views, rate, **options).views
+
+
+def reconstruct_grid_with_info(
     views: Any,
     rate: RateArg,
     *,
@@ -107,15 +119,8 @@ def reconstruct_grid(
     progress: bool = False,
     **options: Any,
 ) -> GridReconstruction:
-    """Synthesise the dense grid between a grid of captured views.
-
-    views: (r, c, H, W) grey or (r, c, H, W, C), row-major, top row first; rate: both ways,
-    or (vertical, horizontal).  disparity / disparity_v: (dmin, dmax) in px between
-    consecutive input columns / rows (estimated from the middle row / column when None).
-    The other keywords are :func:`lfcl.reconstruct`'s (quality, guide, backend, device ...).
-    Returns a :class:`GridReconstruction` whose ``views`` are ((r - 1) ry + 1,
-    (c - 1) rx + 1, H, W[, C]) in the input's dtype, the captured views unchanged.
-    """
+    """Like :func:`reconstruct_grid`, returning a :class:`GridReconstruction` (the views, the
+    ranges used, every pass's :class:`lfcl.Reconstruction`, seconds)."""
     start = time.perf_counter()
     arr = np.asarray(views)
     grey = arr.ndim == 4

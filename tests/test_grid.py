@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from lfcl.baselines import blend_grid
-from lfcl.grid import parse_rates, reconstruct_grid
+from lfcl.grid import parse_rates, reconstruct_grid, reconstruct_grid_with_info
 from lfcl.metrics import psnr
 from lfcl.synthetic import make_scene
 
@@ -35,7 +35,7 @@ def test_a_grid_is_reconstructed_rows_then_columns_and_beats_bilinear_blending(g
     rates = (2, 2)
     truth = _grid(rates)
     inputs = truth[::2, ::2]
-    result = reconstruct_grid(inputs, 2, disparity=(0, 2), disparity_v=(0, 2), guide=guide, backend="numpy")
+    result = reconstruct_grid_with_info(inputs, 2, disparity=(0, 2), disparity_v=(0, 2), guide=guide, backend="numpy")
     assert result.views.shape == truth.shape and result.views.dtype == truth.dtype
     np.testing.assert_array_equal(result.views[::2, ::2], inputs)  # captured views unchanged
     assert len(result.passes) == 3 + 5  # three rows, then five columns
@@ -48,8 +48,9 @@ def test_a_wrong_vertical_sign_fails():
     rates = (2, 1)
     truth = _grid(rates, inputs=(3, 2))
     inputs = truth[::2]
-    right = reconstruct_grid(inputs, rates, disparity=(0, 2), disparity_v=(0, 2), guide="none", backend="numpy")
-    wrong = reconstruct_grid(inputs, rates, disparity=(0, 2), disparity_v=(-2, 0), guide="none", backend="numpy")
+    kw = dict(disparity=(0, 2), guide="none", backend="numpy")
+    right = reconstruct_grid_with_info(inputs, rates, disparity_v=(0, 2), **kw)
+    wrong = reconstruct_grid_with_info(inputs, rates, disparity_v=(-2, 0), **kw)
     base = _left_out(blend_grid(inputs, rates), truth, rates)
     assert _left_out(right.views, truth, rates) > base + 2.0
     assert _left_out(wrong.views, truth, rates) < base
@@ -61,7 +62,7 @@ def test_orders_grey_and_rectangular_rates():
     inputs = truth[:, ::2]
     for order in ("rows", "columns", "mean"):
         out = reconstruct_grid(inputs, rates, disparity=(0, 2), disparity_v=(0, 2), order=order, guide="none",
-                               backend="numpy", iterations=5).views
+                               backend="numpy", iterations=5)
         assert out.shape == truth.shape
         np.testing.assert_array_equal(out[:, ::2], inputs)
     with pytest.raises(ValueError, match="order must be one of"):
