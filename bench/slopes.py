@@ -72,17 +72,21 @@ def figure(results: list[dict], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(results), figsize=(3.6 * len(results), 3.2), squeeze=False)
-    for ax, r in zip(axes[0], results):
+    dense = sorted({r["dense_step"] for r in results})
+    textures = list(dict.fromkeys(r["texture"] for r in results))
+    fig, axes = plt.subplots(len(textures), len(dense), figsize=(3.8 * len(dense), 3.0 * len(textures)),
+                             squeeze=False)
+    for r in results:
+        ax = axes[textures.index(r["texture"])][dense.index(r["dense_step"])]
         for name, values in r["psnr"].items():
             ax.plot(r["disparities"], values, ".-", lw=1, ms=3, label=name)
         ax.set_title(f"D = {r['dense_step']}, {r['texture']} texture", fontsize=8)
-        ax.set_xlabel("disparity between inputs (px)", fontsize=8)
-        ax.set_ylabel("PSNR left-out views (dB)", fontsize=8)
+        ax.set_xlabel("disparity between inputs (px)", fontsize=7)
+        ax.set_ylabel("PSNR left-out views (dB)", fontsize=7)
         ax.tick_params(labelsize=7)
     axes[0][0].legend(fontsize=6)
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    fig.savefig(path, dpi=90)
     plt.close(fig)
 
 
