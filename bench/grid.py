@@ -39,6 +39,23 @@ def score(out: np.ndarray, truth: np.ndarray, step: int) -> dict:
     return {"psnr_mean": float(np.mean(p)), "psnr_min": float(np.min(p))}
 
 
+def mean_of_orders(a: np.ndarray, b: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+    """What ``reconstruct_grid(order="mean")`` returns, from its two passes (see lfcl.grid)."""
+    mean = (a.astype(np.float64) + b.astype(np.float64)) / 2
+    out = np.rint(mean).astype(a.dtype) if a.dtype.kind in "ui" else mean.astype(a.dtype)
+    step = (out.shape[0] - 1) // (inputs.shape[0] - 1)
+    out[::step, ::step] = inputs
+    return out
+
+
+def report(results: list, s: dict, step: int, name: str, seconds: float) -> None:
+    s.update(case=f"every {step}", method=name, seconds=round(seconds, 1))
+    results.append(s)
+    print(f"  {name:34s} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB  {s['seconds']:7.1f} s", flush=True)
+    (ROOT / "bench" / "out").mkdir(parents=True, exist_ok=True)
+    (ROOT / "bench" / "out" / "grid.json").write_text(json.dumps(results, indent=1))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--window", type=int, default=96)
@@ -64,19 +81,24 @@ def main(argv=None) -> int:
         rows = [("bilinear blending", lambda inputs=inputs, step=step: blend_grid(inputs, (step, step))),
                 ("DIBR (rows, then columns)",
                  lambda inputs=inputs, step=step, search=search: dibr_grid(inputs, (step, step), search))]
-        for order in args.orders.split(","):
+        orders = args.orders.split(",")
+        for order in orders:
+            if order == "mean" and {"rows", "columns"} <= set(orders):
+                continue  # computed below from the two passes already run: the same array, half the time
             rows.append((f"lfcl {args.quality}, {order} first",
                          lambda order=order, inputs=inputs, step=step, rng=rng: reconstruct_grid(
                              inputs, step, disparity=rng, disparity_v=rng, order=order, quality=args.quality)))
+        done: dict[str, tuple[np.ndarray, float]] = {}
         for name, fn in rows:
             t0 = time.perf_counter()
             out = fn()
-            s = score(out, truth, step)
-            s.update(case=f"every {step}", method=name, seconds=round(time.perf_counter() - t0, 1))
-            results.append(s)
-            print(f"  {name:34s} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB  {s['seconds']:7.1f} s", flush=True)
-            (ROOT / "bench" / "out").mkdir(parents=True, exist_ok=True)
-            (ROOT / "bench" / "out" / "grid.json").write_text(json.dumps(results, indent=1))
+            seconds = time.perf_counter() - t0
+            done[name] = (out, seconds)
+            report(results, score(out, truth, step), step, name, seconds)
+        if "mean" in orders and {"rows", "columns"} <= set(orders):
+            (a, ta), (b, tb) = done[f"lfcl {args.quality}, rows first"], done[f"lfcl {args.quality}, columns first"]
+            out = mean_of_orders(a, b, inputs)
+            report(results, score(out, truth, step), step, f"lfcl {args.quality}, mean of both", ta + tb)
     lines = [f"HCI Tower 4-D, central {args.window} x {args.window} window, PSNR mean / min of the synthesised views:",
              "", "| case | method | PSNR mean / min (dB) | seconds |", "|---|---|---|---|"]
     lines += [f"| {r['case']} | {r['method']} | {r['psnr_mean']:.2f} / {r['psnr_min']:.2f} | {r['seconds']} |"
