@@ -499,7 +499,8 @@ def cmd_reconstruct_grid(args) -> int:
         "passes": len(passes),
         "seconds": round(job.seconds, 3),
         "memory": {"budget_bytes": job.memory_budget, "peak_rss_bytes": job.peak_rss,
-                   "rows_per_band": [p.rows_per_band for p in passes]},
+                   "rows_per_band": [p.rows_per_band for p in passes], "bands": sum(p.bands for p in passes),
+                   "bands_resumed": sum(p.bands_resumed for p in passes)},
     }
     _write_manifest(out_dir, manifest)
     if args.preview:

@@ -82,6 +82,45 @@ def test_kill_9_then_resume_gives_the_uninterrupted_result(reference, row_folder
     assert not (out / WORK_DIR).exists() and not list(out.glob(".*partial*"))
 
 
+
+@pytest.fixture(scope="module")
+def grid_folder(tmp_path_factory):
+    """A 3 x 3 grid of 24 x 40 views, numbered row-major (every 2nd view of a 5 x 5 grid)."""
+    scene = make_scene(height=24, width=40, disparities=(0.0, 1.0, 2.0), seed=5)
+    folder = tmp_path_factory.mktemp("grid")
+    for i, row in enumerate(scene.grid(np.arange(3.0), np.arange(3.0))):
+        for j, view in enumerate(row):
+            write_image(folder / f"{i * 3 + j:03d}.png", np.rint(view * 255).astype(np.uint8))
+    return folder
+
+
+GRID_ARGS = ["--grid", "3x3", "--rate", "2", "--disparity", "0", "2", "--disparity-v", "0", "2",
+             "--quality", "fast", "--band-rows", "4", "--quiet"]
+
+
+def test_a_grid_killed_in_its_column_pass_resumes_to_the_uninterrupted_result(grid_folder, tmp_path):
+    reference = tmp_path / "ref"
+    assert main(["reconstruct", str(grid_folder), "-o", str(reference)] + GRID_ARGS) == 0
+    assert len(_images(reference)) == 25
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-c", "import sys; from lfcl.cli import main; sys.exit(main(sys.argv[1:]))",
+           "reconstruct", str(grid_folder), "-o", str(out)] + GRID_ARGS
+    proc = subprocess.Popen(cmd, cwd=ROOT, stderr=subprocess.PIPE)
+    deadline = time.time() + 180
+    while time.time() < deadline and proc.poll() is None:
+        if list((out / WORK_DIR).glob("col_*/state.json")):  # every row pass done, the column pass begun
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, f"the run ended before it could be killed: {proc.stderr.read().decode()[-500:]}"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not list(out.glob("*.png")), "no image under a final name before the run finished"
+    assert main(["reconstruct", str(grid_folder), "-o", str(out), "--resume"] + GRID_ARGS) == 0
+    memory = json.loads((out / "manifest.json").read_text())["memory"]
+    assert memory["bands_resumed"] >= 3 * 6, "the finished row passes (3 rows x 6 bands) were not redone"
+    assert _images(out) == _images(reference)
+    assert not (out / WORK_DIR).exists()
+
 def test_a_full_disk_is_one_line_leaves_no_partial_image_and_resumes(reference, row_folder, tmp_path, monkeypatch,
                                                                      capsys):
     import lfcl.stream as stream
