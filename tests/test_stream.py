@@ -54,25 +54,30 @@ def test_a_streamed_run_writes_every_view_and_records_memory(reference, row_fold
     np.testing.assert_array_equal(views[::2], read_folder(row_folder).loaded())  # captured views bit-exact
 
 
+
+def _kill_9_when(cmd: list, ready, timeout: float = 180) -> None:
+    """Run ``cmd`` and SIGKILL it as soon as ``ready()`` is true (it must still be running)."""
+    proc = subprocess.Popen(cmd, cwd=ROOT, stderr=subprocess.PIPE)
+    deadline = time.time() + timeout
+    while time.time() < deadline and proc.poll() is None and not ready():
+        time.sleep(0.02)
+    assert proc.poll() is None, f"the run ended before it could be killed: {proc.stderr.read().decode()[-500:]}"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+
 def test_kill_9_then_resume_gives_the_uninterrupted_result(reference, row_folder, tmp_path):
     out = tmp_path / "out"
     cmd = [sys.executable, "-c", "import sys; from lfcl.cli import main; sys.exit(main(sys.argv[1:]))",
            "reconstruct", str(row_folder), "-o", str(out)] + ARGS
-    proc = subprocess.Popen(cmd, cwd=ROOT, stderr=subprocess.PIPE)
     state = out / WORK_DIR / "state.json"
-    deadline = time.time() + 120
-    done = []
-    while time.time() < deadline and proc.poll() is None:
+
+    def some_bands_done() -> bool:
         try:
-            done = json.loads(state.read_text())["done"]
+            return 1 <= len(json.loads(state.read_text())["done"]) < 8
         except (OSError, ValueError):
-            done = []
-        if 1 <= len(done) < 8:
-            break
-        time.sleep(0.05)
-    assert proc.poll() is None, f"the run ended before it could be killed: {proc.stderr.read().decode()[-500:]}"
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+            return False
+
+    _kill_9_when(cmd, some_bands_done)
     assert not list(out.glob("*.png")), "no image under a final name before the run finished"
     assert main(["reconstruct", str(row_folder), "-o", str(out)] + ARGS) == 2  # needs --resume
     assert main(["reconstruct", str(row_folder), "-o", str(out), "--resume"] + ARGS) == 0
@@ -105,15 +110,7 @@ def test_a_grid_killed_in_its_column_pass_resumes_to_the_uninterrupted_result(gr
     out = tmp_path / "out"
     cmd = [sys.executable, "-c", "import sys; from lfcl.cli import main; sys.exit(main(sys.argv[1:]))",
            "reconstruct", str(grid_folder), "-o", str(out)] + GRID_ARGS
-    proc = subprocess.Popen(cmd, cwd=ROOT, stderr=subprocess.PIPE)
-    deadline = time.time() + 180
-    while time.time() < deadline and proc.poll() is None:
-        if list((out / WORK_DIR).glob("col_*/state.json")):  # every row pass done, the column pass begun
-            break
-        time.sleep(0.02)
-    assert proc.poll() is None, f"the run ended before it could be killed: {proc.stderr.read().decode()[-500:]}"
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
+    _kill_9_when(cmd, lambda: bool(list((out / WORK_DIR).glob("col_*/state.json"))))  # the column pass begun
     assert not list(out.glob("*.png")), "no image under a final name before the run finished"
     assert main(["reconstruct", str(grid_folder), "-o", str(out), "--resume"] + GRID_ARGS) == 0
     memory = json.loads((out / "manifest.json").read_text())["memory"]
