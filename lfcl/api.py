@@ -213,6 +213,7 @@ def reconstruct_with_info(
         source = "estimated"
     n, h, w, c = arr.shape
     guided = settings.guide != "none" or disparity_maps is not None
+    requested = settings
     plan, settings, quality = resolve_plan(n, w, rate, drange, settings, guided)
     if settings.luma_only and c != 3:
         raise ValueError(f"luma_only needs RGB views (3 channels), got {c}")
@@ -226,18 +227,30 @@ def reconstruct_with_info(
     spectra = plan_spectra(plan, settings.frame, settings.frame_density, settings.dual)
     floats = to_float(arr)
     maps = _disparity_maps(arr, drange, disparity_maps, settings.guide_options.refine_maps) if guided else None
-    chroma_solver = None
-    if settings.luma_only:  # chroma: a fifth of the iterations (interpolation alone lost 7 dB on Backgammon x2)
-        chroma = dataclasses.replace(options_, iterations=max(3, options_.iterations // 5))
-        chroma_solver = make_solver(backend, device, plan, chroma, settings.precision)
     data_range = np.ptp(floats, axis=(0, 1, 2))
     sigma = None
     if maps is not None:
         from .guide import consistency_sigma
 
         sigma = consistency_sigma(floats, maps, settings.guide_options, data_range)
-    row_pass = RowPass(plan, spectra, solver, channels=c, guide=settings.guide_options if guided else None,
-                       luma_only=settings.luma_only, chroma_solver=chroma_solver, data_range=data_range, sigma=sigma)
+
+    def build(plan_: EPIPlan, settings_: Options, solver_=None) -> RowPass:
+        opts = solver_options(settings_)
+        solver_ = solver_ or make_solver(backend, device, plan_, opts, settings_.precision)
+        chroma_solver = None
+        if settings_.luma_only:  # chroma: a fifth of the iterations (interpolation alone lost 7 dB on Backgammon x2)
+            chroma = dataclasses.replace(opts, iterations=max(3, opts.iterations // 5))
+            chroma_solver = make_solver(backend, device, plan_, chroma, settings_.precision)
+        spectra_ = spectra if plan_ is plan else plan_spectra(plan_, settings_.frame, settings_.frame_density,
+                                                              settings_.dual)
+        return RowPass(plan_, spectra_, solver_, channels=c, guide=settings_.guide_options if guided else None,
+                       luma_only=settings_.luma_only, chroma_solver=chroma_solver, data_range=data_range, sigma=sigma)
+
+    row_pass: Any = build(plan, settings, solver)
+    if settings.frame_fit == "band" and guided:
+        from .bandframes import BandFrames
+
+        row_pass = BandFrames(drange, lambda r: resolve_plan(n, w, rate, r, requested, guided)[:2], build)
     out = np.empty((plan.output_views, h, w, c), dtype=arr.dtype)
     block_rows = settings.rows_per_block or _rows_per_block(plan, c, settings.memory_budget, solver.arrays_per_epi)
     block_rows = max(1, min(block_rows, h))
@@ -257,6 +270,8 @@ def reconstruct_with_info(
         bar.close()
     details = {"solve_wait_seconds": round(waited, 3), "rows_per_block": block_rows,
                "frame_channels": frame_channels(spectra), "guided": guided}
+    if hasattr(row_pass, "details"):
+        details.update(row_pass.details())
     details.update(solver.details())
     return Reconstruction(_restore_layout(out, ndim, channel_axis), plan, drange, source, options_, quality,
                           settings.precision, solver.name, solver.device_name, time.perf_counter() - start, details,

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .options import FFT_SIZES, FRAMES, GUIDES, INITS, METHODS, PRECISIONS, SCHEDULES, SHEARS
+from .options import FFT_SIZES, FRAME_FITS, FRAMES, GUIDES, INITS, METHODS, PRECISIONS, SCHEDULES, SHEARS
 from .presets import DEFAULT_QUALITY, QUALITIES
 from .solvers import BACKENDS
 from .stream import default_memory, parse_memory
@@ -123,8 +123,12 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
                    help="first estimate of an unguided solve: interpolation along the sheared EPI or Gao's low-pass")
     g.add_argument("--shear", choices=list(SHEARS), default=None,
                    help="pre/post-shear interpolation (default: the preset's, lanczos6)")
-    g.add_argument("--frame", choices=list(FRAMES), default="authors",
-                   help="authors: the published construction; tight: lfcl's frame fitted to the range")
+    g.add_argument("--frame", choices=list(FRAMES),
+                   help="authors: the published construction; tight: lfcl's frame fitted to the range; ensemble: "
+                        "the mean of both solves (default: the preset's; best: ensemble, else authors)")
+    g.add_argument("--frame-fit", choices=list(FRAME_FITS), default="scene",
+                   help="scene: one frame for the whole disparity range; band: each band of rows the smallest "
+                        "frame its own disparity maps need (guided solve)")
     g.add_argument("--fft-size", choices=list(FFT_SIZES), default="smooth", help="EPI padding: 2^a3^b5^c or 2^a")
     g.add_argument("--scales", type=_positive_int, help="frame scales J (default: the smallest the disparity needs)")
     g.add_argument("--backend", choices=list(BACKENDS),
@@ -279,7 +283,7 @@ def solver_settings(args) -> dict:
     return dict(quality=args.quality, guide=args.guide, method=args.method, iterations=args.iterations,
                 precision=args.precision, lambda_max=args.lambda_max, lambda_min=args.lambda_min,
                 schedule=args.schedule, tolerance=args.tolerance, init=args.init, shear=args.shear, frame=args.frame,
-                fft_size=args.fft_size, scales=args.scales, luma_only=args.luma_only)
+                frame_fit=args.frame_fit, fft_size=args.fft_size, scales=args.scales, luma_only=args.luma_only)
 
 
 def _frame_line(result, source: str) -> str:

@@ -27,7 +27,8 @@ import numpy as np
 
 __all__ = ["local_cluster", "connect", "LfclWorker", "solve_bands", "solve_band"]
 
-_ROW_PASSES: dict = {}  # per worker process: plan key -> RowPass
+_ROW_PASSES: dict = {}  # per worker process: plan key -> RowPass, oldest first
+KEEP_PASSES = 3  # as lfcl.bandframes.KEEP: frames fitted per band give a plan per band range
 
 
 def local_cluster(workers: int, *, threads_per_pocl_worker: int | None = None, device: str | None = None):
@@ -98,7 +99,8 @@ def _row_pass(plan, settings, channels: int, data_range, sigma, backend: str | N
         device = os.environ.get("LFCL_DEVICE") or None
         spectra = plan_spectra(plan, settings.frame, settings.frame_density, settings.dual)
         solver = make_solver(backend, device, plan, solver_options(settings), settings.precision)
-        _ROW_PASSES.clear()  # one plan at a time: device memory stays bounded
+        while len(_ROW_PASSES) >= KEEP_PASSES:  # a few plans at a time: device memory stays bounded
+            _ROW_PASSES.pop(next(iter(_ROW_PASSES)))
         _ROW_PASSES[key] = RowPass(plan, spectra, solver, channels=channels,
                                    guide=settings.guide_options if settings.guided else None,
                                    data_range=data_range if data_range is not None else 1.0, sigma=sigma)
@@ -118,9 +120,10 @@ def solve_band(y0: int, y1: int, floats: np.ndarray, maps, plan, settings, chann
 
 def solve_bands(client, todo: Sequence[tuple[int, int]], load: Callable, save: Callable, *, plan, settings,
                 channels: int, data_range, sigma, window: int | None = None, retries: int = 3,
-                backend: str | None = None) -> dict[str, Any]:
+                backend: str | None = None, frames=None) -> dict[str, Any]:
     """Solve ``todo`` bands on the cluster: ``load(y0, y1)`` gives (floats, maps), ``save(y0,
-    y1, band)`` takes each result as it arrives.  Returns the time split (read, transfer and
+    y1, band)`` takes each result as it arrives; ``frames`` (a :class:`lfcl.bandframes.BandFrames`)
+    fits each band's plan here, before it is sent.  Returns the time split (read, transfer and
     wait, solve on the workers, write) for the manifest."""
     from distributed import as_completed
 
@@ -136,7 +139,8 @@ def solve_bands(client, todo: Sequence[tuple[int, int]], load: Callable, save: C
         t0 = time.perf_counter()
         floats, maps = load(y0, y1)
         split["read_seconds"] += time.perf_counter() - t0
-        futures.add(client.submit(solve_band, y0, y1, floats, maps, plan, settings, channels, data_range, sigma,
+        plan_, settings_ = frames.fit_band(maps) if frames is not None else (plan, settings)
+        futures.add(client.submit(solve_band, y0, y1, floats, maps, plan_, settings_, channels, data_range, sigma,
                                   backend, retries=retries, pure=False))
 
     for _ in range(min(window, len(pending))):

@@ -320,13 +320,15 @@ class OpenCLSolver:
     def solve(self, data: np.ndarray, spectra: FrameSpectra, guide=None) -> np.ndarray:
         return self._engine_for(spectra).solve(data, guide=guide)
 
-    def prepare(self, spectra: FrameSpectra, guided: bool = False) -> None:
+    def prepare(self, spectra: FrameSpectra | list[FrameSpectra], guided: bool = False) -> None:
         """Build the programs and allocate the filters and a workspace now (so a memory
-        budget can be checked before the first band; on a CPU device they are host memory)."""
-        engine = self._engine_for(spectra)
-        ws = engine._ensure_workspace(engine.default_batch(guided))
-        if guided:
-            ws.ensure_weights(self.queue.context)
+        budget can be checked before the first band; on a CPU device they are host memory);
+        a list of spectra (an ensemble): each frame's."""
+        for member in spectra if isinstance(spectra, list) else [spectra]:
+            engine = self._engine_for(member)
+            ws = engine._ensure_workspace(engine.default_batch(guided))
+            if guided:
+                ws.ensure_weights(self.queue.context)
         self.queue.finish()
 
     def details(self) -> dict:

@@ -114,6 +114,7 @@ def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, dispar
         assert sample is not None
         drange = estimate_disparity(sample)
         disparity_source = "estimated from the input views"
+    requested = settings
     plan, settings, quality = resolve_plan(n, w, rate, drange, settings, guided)
     spectra = plan_spectra(plan, settings.frame, settings.frame_density, settings.dual)
     solver_opts = solver_options(settings)
@@ -132,7 +133,8 @@ def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, dispar
         del floats
     del sample
 
-    if solver is not None and hasattr(solver, "prepare"):
+    fitted = settings.frame_fit == "band" and guided  # the scene's plan is then not solved with
+    if solver is not None and hasattr(solver, "prepare") and not fitted:
         solver.prepare(spectra, guided)  # programs, filters and workspace now: they count against the budget
     planes = (solver.arrays_per_epi if solver is not None else 12) + 3
     stored = WorkStore.stored_rows(store_root) if resume else None
@@ -171,20 +173,32 @@ def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, dispar
         store.mark_done(done)
         bar.update(1)
 
+    def build(plan_, settings_, solver_=None) -> RowPass:
+        solver_ = solver_ or make_solver(backend, device, plan_, solver_options(settings_), settings_.precision)
+        spectra_ = spectra if plan_ is plan else plan_spectra(plan_, settings_.frame, settings_.frame_density,
+                                                              settings_.dual)
+        return RowPass(plan_, spectra_, solver_, channels=c, guide=settings_.guide_options if guided else None,
+                       data_range=data_range if data_range is not None else 1.0, sigma=sigma)
+
+    frames = None
+    if fitted:
+        from .bandframes import BandFrames
+
+        frames = BandFrames(drange, lambda r: resolve_plan(n, w, rate, r, requested, guided)[:2], build)
     details: dict = {"frame_channels": frame_channels(spectra), "_start": start}
     try:
         if todo:
             if client is None:
-                row_pass = RowPass(plan, spectra, solver, channels=c,
-                                   guide=settings.guide_options if guided else None, data_range=data_range
-                                   if data_range is not None else 1.0, sigma=sigma)
+                row_pass = frames or build(plan, settings, solver)
                 details["solve_wait_seconds"] = round(run_blocks(row_pass, todo, load, save), 3)
                 details.update(solver.details() if solver is not None else {})
             else:
                 from .distributed import solve_bands
 
                 details.update(solve_bands(client, todo, load, save, plan=plan, settings=settings, channels=c,
-                                           data_range=data_range, sigma=sigma, backend=backend))
+                                           data_range=data_range, sigma=sigma, backend=backend, frames=frames))
+            if frames is not None:
+                details.update(frames.details())
     finally:
         source.close()
         bar.close()

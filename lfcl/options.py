@@ -16,7 +16,8 @@ from .epi import SHEAR_METHODS as SHEARS
 from .guide import GuideOptions
 
 __all__ = [
-    "Options", "METHODS", "PRECISIONS", "SCHEDULES", "INITS", "SHEARS", "FFT_SIZES", "FRAMES", "DUALS", "GUIDES",
+    "Options", "METHODS", "PRECISIONS", "SCHEDULES", "INITS", "SHEARS", "FFT_SIZES", "FRAMES", "FRAME_FITS", "DUALS",
+    "GUIDES",
 ]
 
 METHODS = ("dore", "iht")
@@ -25,6 +26,7 @@ SCHEDULES = ("linear", "exponential")
 INITS = ("interp", "lowpass")
 FFT_SIZES = ("smooth", "pow2")
 FRAMES = ("authors", "tight", "ensemble")
+FRAME_FITS = ("scene", "band")  # one frame for the scene's range, or one per band of rows (lfcl.bandframes)
 DUALS = ("stabilised", "authors")
 GUIDES = ("dibr", "none")
 
@@ -71,6 +73,7 @@ class Options:
     dual: str = "stabilised"  # authors' frame: stabilised dual, or "authors" as published
     frame: str | None = None  # authors | tight | ensemble (the mean of both solves); None: from the preset
     frame_density: float = 2.0  # tight frame: directions per px of disparity at the finest scale
+    frame_fit: str = "scene"  # "band": each band of rows the smallest frame its own maps need (guided)
     luma_only: bool = False
     guide: str | None = None  # "dibr": disparity-guided solve; None / "none": plain; preset decides if None
     guide_options: GuideOptions = field(default_factory=GuideOptions)
@@ -89,6 +92,7 @@ class Options:
         _choice("dual", self.dual, DUALS)
         if self.frame is not None:
             _choice("frame", self.frame, FRAMES)
+        _choice("frame_fit", self.frame_fit, FRAME_FITS)
         if self.guide is not None:
             _choice("guide", self.guide, GUIDES)
         _number("iterations", self.iterations, minimum=1, integer=True, optional=True)

@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -83,6 +84,11 @@ class RowPass:
         self.pre = plan.pre_shear_positions()
         self.post = plan.post_shear_positions()
         self.dense_pos = plan.dense_shear_positions()
+
+    def for_band(self, maps: np.ndarray | None) -> RowPass:
+        """The row pass for a band: this one (see :class:`lfcl.bandframes.BandFrames` for frames
+        fitted to each band)."""
+        return self
 
     # -- host side --------------------------------------------------------------------------
     def prepare(self, y0: int, y1: int, floats: np.ndarray, maps: np.ndarray | None = None) -> Block:
@@ -161,10 +167,11 @@ class RowPass:
         return solved
 
 
-def run_blocks(row_pass: RowPass, bands: Iterable[tuple[int, int]], load: Callable[[int, int], tuple],
+def run_blocks(row_pass: Any, bands: Iterable[tuple[int, int]], load: Callable[[int, int], tuple],
                store: Callable[[int, int, np.ndarray], None]) -> float:
     """Solve every band (y0, y1): ``load(y0, y1)`` gives (floats, maps) for it, ``store(y0, y1,
-    views)`` takes the finished band.  One block is solved in a worker thread while this thread
+    views)`` takes the finished band; ``row_pass`` is a :class:`RowPass` or anything whose
+    ``for_band(maps)`` gives one.  One block is solved in a worker thread while this thread
     prepares the next and finishes the previous one.  Returns the seconds spent waiting on solves."""
     waited = 0.0
     with ThreadPoolExecutor(max_workers=1) as pool:
@@ -173,15 +180,16 @@ def run_blocks(row_pass: RowPass, bands: Iterable[tuple[int, int]], load: Callab
             job = None
             if band is not None:
                 floats, maps = load(*band)
-                job = row_pass.prepare(band[0], band[1], floats, maps)
+                chosen = row_pass.for_band(maps)
+                job = (chosen, chosen.prepare(band[0], band[1], floats, maps))
             if pending is not None:
-                done, future = pending
+                (done_pass, done), future = pending
                 t0 = time.perf_counter()
                 solved = future.result()
                 waited += time.perf_counter() - t0
-                pending = (job, pool.submit(row_pass.solve, job)) if job is not None else None
+                pending = (job, pool.submit(job[0].solve, job[1])) if job is not None else None
                 job = None
-                store(done.y0, done.y1, row_pass.finish(done, solved))
+                store(done.y0, done.y1, done_pass.finish(done, solved))
             if job is not None:
-                pending = (job, pool.submit(row_pass.solve, job))
+                pending = (job, pool.submit(job[0].solve, job[1]))
     return waited

@@ -1,0 +1,90 @@
+"""Frames fitted to each band of image rows (``frame_fit="band"``).
+
+The scene's disparity range sets one frame for every EPI, but a band of rows usually sees a
+much smaller part of it (Backgammon x4: the scene -6.6 .. +2.4 px, D = 12, J = 4; a central
+32-row band -2.1 .. +1.0 px, D = 4, J = 2).  A frame for a range wider than the band's wastes
+dense rows and channels and spreads the threshold over directions the band has not got.
+Here each band gets the smallest frame its own disparity maps need: the 1st-99th percentile
+of the guide's per-pixel maps of the band (a robust local histogram; no margin: the guide
+carries what the tails hold), rounded outward to 0.1 px and kept within the scene's range.
+The plan, its preset iterations (by J) and the frame follow from that range as for a scene.
+
+Only the guided solve has maps per band, so only it fits frames per band.  Row passes are
+kept for the last few plans (a solver and its device buffers each).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from typing import Callable
+
+import numpy as np
+
+from .epi import EPIPlan
+from .options import Options
+
+__all__ = ["band_range", "BandFrames"]
+
+PERCENTILES = (1.0, 99.0)
+STEP = 0.1  # px: band ranges are rounded outward to this, so neighbouring bands share plans
+KEEP = 3  # row passes kept (each holds a solver and, on a device, its buffers)
+
+
+def band_range(maps: np.ndarray, scene: tuple[float, float]) -> tuple[float, float]:
+    """The disparity range a band's maps need, within the scene's range (px between inputs)."""
+    values = np.asarray(maps, dtype=np.float64)
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return scene
+    lo, hi = np.percentile(values, PERCENTILES)
+    lo = math.floor(lo / STEP + 1e-9) * STEP
+    hi = math.ceil(hi / STEP - 1e-9) * STEP
+    lo, hi = max(lo, scene[0]), min(hi, scene[1])
+    if hi < lo:  # the maps lie outside the given range: keep the scene's
+        return scene
+    return round(lo, 6), round(hi, 6)
+
+
+def plan_key(plan: EPIPlan, settings: Options) -> tuple:
+    """What a row pass depends on: the plan (geometry and frame) and the resolved settings."""
+    return plan, repr(settings)
+
+
+class BandFrames:
+    """Chooses the row pass for each band from its maps.
+
+    ``fit(range) -> (plan, settings)`` resolves a range as for a scene; ``build(plan,
+    settings) -> RowPass`` makes the row pass (solver, spectra).  Used by
+    :func:`lfcl.pipeline.run_blocks` through :meth:`for_band`; Dask clients call :meth:`fit_band`
+    and the workers build their own row passes.
+    """
+
+    def __init__(self, scene: tuple[float, float], fit: Callable, build: Callable, keep: int = KEEP):
+        self.scene = scene
+        self.fit = fit
+        self.build = build
+        self.keep = keep
+        self._passes: OrderedDict = OrderedDict()
+        self.scales_used: dict[int, int] = {}  # J -> bands solved with it
+
+    def fit_band(self, maps: np.ndarray) -> tuple[EPIPlan, Options]:
+        plan, settings = self.fit(band_range(maps, self.scene))
+        self.scales_used[plan.scales] = self.scales_used.get(plan.scales, 0) + 1
+        return plan, settings
+
+    def for_band(self, maps: np.ndarray | None):
+        if maps is None:
+            raise ValueError("frames fitted per band need the band's disparity maps (the guided solve)")
+        plan, settings = self.fit_band(maps)
+        key = plan_key(plan, settings)
+        if key in self._passes:
+            self._passes.move_to_end(key)
+        else:
+            while len(self._passes) >= self.keep:
+                self._passes.popitem(last=False)
+            self._passes[key] = self.build(plan, settings)
+        return self._passes[key]
+
+    def details(self) -> dict:
+        return {"frame_fit": "band", "bands_per_scales": {f"J={j}": k for j, k in sorted(self.scales_used.items())}}
