@@ -63,6 +63,7 @@ POINTS = {
     "balanced": dict(quality="balanced", maps="estimated"),
     "best": dict(quality="best", maps="estimated"),
     "balanced GT maps": dict(quality="balanced", maps="ground truth"),
+    "balanced band frames": dict(quality="balanced", maps="estimated", frame_fit="band"),
     "balanced unguided": dict(quality="balanced", guide="none"),
     "guided 5": dict(_GUIDE, iterations=5),
     "guided 10": dict(_GUIDE, iterations=10),
