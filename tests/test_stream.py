@@ -190,6 +190,25 @@ def test_two_dask_workers_give_the_single_process_result(reference, row_folder, 
     assert job.details["workers"] == 2 and sum(job.details["bands_on"].values()) == 8
 
 
+
+def test_frames_fitted_per_band_on_dask_workers_match_the_local_run(row_folder, tmp_path, cluster):
+    from lfcl.io import output_names
+    from lfcl.jobs import run_row
+
+    folder = read_folder(row_folder, load=False)
+    options = dict(quality="fast", rows_per_block=12, frame_fit="band")
+    jobs = {}
+    for where, client in (("local", None), ("dask", cluster)):
+        out = tmp_path / where
+        out.mkdir()
+        # a given range far wider than the scene's 0 .. 2 px: every band fits a smaller frame
+        jobs[where] = run_row(folder.files, out, output_names(folder, 2), 2, disparity=(0, 6), client=client,
+                              options=options)
+    assert _images(tmp_path / "local") == _images(tmp_path / "dask")
+    for job in jobs.values():
+        used = job.details["bands_per_scales"]
+        assert sum(used.values()) == 4 and max(int(k[2:]) for k in used) < job.plan.scales, used
+
 def test_a_worker_killed_mid_run_is_replaced_and_the_output_is_complete(reference, row_folder, tmp_path, cluster):
     from lfcl.io import output_names
     from lfcl.jobs import run_row
