@@ -7,7 +7,11 @@ dense rows and channels and spreads the threshold over directions the band has n
 Here each band gets the smallest frame its own disparity maps need: the 1st-99th percentile
 of the guide's per-pixel maps of the band (a robust local histogram; no margin: the guide
 carries what the tails hold), rounded outward to 0.1 px and kept within the scene's range.
-The plan, its preset iterations (by J) and the frame follow from that range as for a scene.
+The plan, its preset iterations (by J) and the frame follow from that range as for a scene,
+but only where that saves a scale: a band whose range needs as many scales as the scene's
+keeps the scene's plan (measured on 32-row bands: with the same J the band's own range lost
+0.09-0.33 dB on Lytro x2 / x4 and Tower x4 and gained at most 0.06, while one scale fewer
+gained -0.09..+0.92 dB and ran 2-80x faster; README "Frames fitted to each band of rows").
 
 Only the guided solve has maps per band, so only it fits frames per band.  Row passes are
 kept for the last few plans (a solver and its device buffers each).
@@ -66,10 +70,15 @@ class BandFrames:
         self.build = build
         self.keep = keep
         self._passes: OrderedDict = OrderedDict()
+        self._scene_plan: tuple[EPIPlan, Options] | None = None
         self.scales_used: dict[int, int] = {}  # J -> bands solved with it
 
     def fit_band(self, maps: np.ndarray) -> tuple[EPIPlan, Options]:
+        if self._scene_plan is None:
+            self._scene_plan = self.fit(self.scene)
         plan, settings = self.fit(band_range(maps, self.scene))
+        if plan.scales >= self._scene_plan[0].scales:  # no scale saved: the scene's frame
+            plan, settings = self._scene_plan
         self.scales_used[plan.scales] = self.scales_used.get(plan.scales, 0) + 1
         return plan, settings
 

@@ -40,8 +40,9 @@ def test_each_band_gets_the_frame_its_range_needs_and_loses_nothing():
     score = {fit: np.mean([psnr(r.views[k], truth[k], 1.0) for k in range(len(truth)) if k % 4])
              for fit, r in runs.items()}
     assert score["band"] > score["scene"] - 0.3, score
-    # the deep band's frame is the scene's: the same plan, the same rows
-    np.testing.assert_allclose(runs["band"].views[:, 8:], runs["scene"].views[:, 8:], atol=2e-3)
+    # the deep band needs the scene's scales: it keeps the scene's plan, so the same rows
+    np.testing.assert_array_equal(runs["band"].views[:, 8:], runs["scene"].views[:, 8:])
+    assert not np.array_equal(runs["band"].views[:, :8], runs["scene"].views[:, :8])
 
 
 def test_the_command_line_fits_frames_per_band_and_takes_the_presets_frame(tmp_path):
