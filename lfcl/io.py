@@ -227,17 +227,22 @@ def _load_views(files: Sequence[Path]) -> np.ndarray:
     return np.stack(images)
 
 
-def hci_disparity_range(folder: str | os.PathLike) -> tuple[float, float] | None:
-    """(disp_min, disp_max) from an HCI ``parameters.cfg`` in the folder, if there is one."""
+def _hci_config(folder: str | os.PathLike, section: str, keys: tuple[str, str], kind: type) -> tuple | None:
+    """Two values of a section of an HCI ``parameters.cfg`` in the folder (None if absent or unreadable)."""
     cfg_path = Path(folder) / "parameters.cfg"
     if not cfg_path.is_file():
         return None
     cfg = configparser.ConfigParser()
     try:
         cfg.read(cfg_path)
-        return float(cfg["meta"]["disp_min"]), float(cfg["meta"]["disp_max"])
+        return kind(cfg[section][keys[0]]), kind(cfg[section][keys[1]])
     except (KeyError, ValueError, configparser.Error):
         return None
+
+
+def hci_disparity_range(folder: str | os.PathLike) -> tuple[float, float] | None:
+    """(disp_min, disp_max) from an HCI ``parameters.cfg`` in the folder, if there is one."""
+    return _hci_config(folder, "meta", ("disp_min", "disp_max"), float)
 
 
 def output_names(folder: ViewFolder, rate: int) -> list[str]:
@@ -301,15 +306,7 @@ def _image_files(folder: Path) -> list[Path]:
 
 
 def _hci_grid_shape(folder: Path) -> tuple[int, int] | None:
-    cfg_path = folder / "parameters.cfg"
-    if not cfg_path.is_file():
-        return None
-    cfg = configparser.ConfigParser()
-    try:
-        cfg.read(cfg_path)
-        return int(cfg["extrinsics"]["num_cams_y"]), int(cfg["extrinsics"]["num_cams_x"])
-    except (KeyError, ValueError, configparser.Error):
-        return None
+    return _hci_config(folder, "extrinsics", ("num_cams_y", "num_cams_x"), int)
 
 
 def grid_shape(path: str | os.PathLike, grid: tuple[int, int] | None = None) -> tuple[int, int] | None:
