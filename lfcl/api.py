@@ -28,7 +28,8 @@ from .reference import SolverOptions
 from .shearlets import FrameSpectra, frame_spectra
 from .solvers import make_solver
 
-__all__ = ["reconstruct", "reconstruct_with_info", "Reconstruction", "prepare_views", "plan_spectra", "solver_options"]
+__all__ = ["reconstruct", "reconstruct_with_info", "Reconstruction", "prepare_views", "plan_spectra", "solver_options",
+           "build_row_pass"]
 
 DisparityArg = Union[None, float, Sequence[float]]
 
@@ -159,6 +160,29 @@ def resolve_plan(n: int, width: int, rate: int, drange: tuple[float, float], set
     return plan, settings, (None if explicit else settings.quality)
 
 
+def build_row_pass(plan: EPIPlan, settings: Options, *, channels: int, guided: bool, data_range, sigma,
+                   backend: str | None, device: Any, solver=None, spectra=None) -> RowPass:
+    """The row pass for a resolved plan and settings: its solver (``solver`` if given), a
+    chroma solver in luma-only mode, the frame's spectra (``spectra`` if given).  One place
+    for the in-memory API, the streamed jobs, frames fitted per band and Dask workers."""
+    opts = solver_options(settings)
+    solver = solver or make_solver(backend, device, plan, opts, settings.precision)
+    chroma_solver = None
+    if settings.luma_only:  # chroma: a fifth of the iterations (interpolation alone lost 7 dB on Backgammon x2)
+        chroma = dataclasses.replace(opts, iterations=max(3, opts.iterations // 5))
+        chroma_solver = make_solver(backend, device, plan, chroma, settings.precision)
+    if spectra is None:
+        spectra = plan_spectra(plan, settings.frame, settings.frame_density, settings.dual)
+    return RowPass(plan, spectra, solver, channels=channels, guide=settings.guide_options if guided else None,
+                   luma_only=settings.luma_only, chroma_solver=chroma_solver,
+                   data_range=data_range if data_range is not None else 1.0, sigma=sigma)
+
+
+def check_luma_only(settings: Options, channels: int) -> None:
+    if settings.luma_only and channels != 3:
+        raise ValueError(f"luma_only needs RGB views (3 channels), got {channels}")
+
+
 def _rows_per_block(plan: EPIPlan, channels: int, budget_bytes: float, arrays_per_epi: int) -> int:
     per_epi = plan.epi_height * plan.epi_width * 4 * arrays_per_epi
     return max(1, int(budget_bytes // (per_epi * channels)))
@@ -215,8 +239,7 @@ def reconstruct_with_info(
     guided = settings.guide != "none" or disparity_maps is not None
     requested = settings
     plan, settings, quality = resolve_plan(n, w, rate, drange, settings, guided)
-    if settings.luma_only and c != 3:
-        raise ValueError(f"luma_only needs RGB views (3 channels), got {c}")
+    check_luma_only(settings, c)
     options_ = solver_options(settings)
     solver = make_solver(backend, device, plan, options_, settings.precision)
     if rate == 1:
@@ -234,23 +257,17 @@ def reconstruct_with_info(
 
         sigma = consistency_sigma(floats, maps, settings.guide_options, data_range)
 
-    def build(plan_: EPIPlan, settings_: Options, solver_=None) -> RowPass:
-        opts = solver_options(settings_)
-        solver_ = solver_ or make_solver(backend, device, plan_, opts, settings_.precision)
-        chroma_solver = None
-        if settings_.luma_only:  # chroma: a fifth of the iterations (interpolation alone lost 7 dB on Backgammon x2)
-            chroma = dataclasses.replace(opts, iterations=max(3, opts.iterations // 5))
-            chroma_solver = make_solver(backend, device, plan_, chroma, settings_.precision)
-        spectra_ = spectra if plan_ is plan else plan_spectra(plan_, settings_.frame, settings_.frame_density,
-                                                              settings_.dual)
-        return RowPass(plan_, spectra_, solver_, channels=c, guide=settings_.guide_options if guided else None,
-                       luma_only=settings_.luma_only, chroma_solver=chroma_solver, data_range=data_range, sigma=sigma)
+    def build(plan_: EPIPlan, settings_: Options) -> RowPass:
+        return build_row_pass(plan_, settings_, channels=c, guided=guided, data_range=data_range, sigma=sigma,
+                              backend=backend, device=device)
 
-    row_pass: Any = build(plan, settings, solver)
+    row_pass: Any = build_row_pass(plan, settings, channels=c, guided=guided, data_range=data_range, sigma=sigma,
+                                   backend=backend, device=device, solver=solver, spectra=spectra)
     if settings.frame_fit == "band" and guided:
         from .bandframes import BandFrames
 
-        row_pass = BandFrames(drange, lambda r: resolve_plan(n, w, rate, r, requested, guided)[:2], build)
+        row_pass = BandFrames(drange, (plan, settings), lambda r: resolve_plan(n, w, rate, r, requested, guided)[:2],
+                              build, scene_pass=row_pass)
     out = np.empty((plan.output_views, h, w, c), dtype=arr.dtype)
     block_rows = settings.rows_per_block or _rows_per_block(plan, c, settings.memory_budget, solver.arrays_per_epi)
     block_rows = max(1, min(block_rows, h))

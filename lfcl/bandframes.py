@@ -64,21 +64,22 @@ class BandFrames:
     and the workers build their own row passes.
     """
 
-    def __init__(self, scene: tuple[float, float], fit: Callable, build: Callable, keep: int = KEEP):
+    def __init__(self, scene: tuple[float, float], scene_plan: tuple[EPIPlan, Options], fit: Callable,
+                 build: Callable, scene_pass=None, keep: int = KEEP):
         self.scene = scene
+        self.scene_plan = scene_plan  # (plan, settings) of the scene's range, as the caller resolved them
         self.fit = fit
         self.build = build
         self.keep = keep
         self._passes: OrderedDict = OrderedDict()
-        self._scene_plan: tuple[EPIPlan, Options] | None = None
+        if scene_pass is not None:  # the caller's row pass for the scene's plan, reused by bands that need it
+            self._passes[plan_key(*scene_plan)] = scene_pass
         self.scales_used: dict[int, int] = {}  # J -> bands solved with it
 
     def fit_band(self, maps: np.ndarray) -> tuple[EPIPlan, Options]:
-        if self._scene_plan is None:
-            self._scene_plan = self.fit(self.scene)
         plan, settings = self.fit(band_range(maps, self.scene))
-        if plan.scales >= self._scene_plan[0].scales:  # no scale saved: the scene's frame
-            plan, settings = self._scene_plan
+        if plan.scales >= self.scene_plan[0].scales:  # no scale saved: the scene's frame
+            plan, settings = self.scene_plan
         self.scales_used[plan.scales] = self.scales_used.get(plan.scales, 0) + 1
         return plan, settings
 

@@ -25,10 +25,11 @@ from typing import Any
 
 import numpy as np
 
+from .bandframes import KEEP
+
 __all__ = ["local_cluster", "connect", "LfclWorker", "solve_bands", "solve_band"]
 
-_ROW_PASSES: dict = {}  # per worker process: plan key -> RowPass, oldest first
-KEEP_PASSES = 3  # as lfcl.bandframes.KEEP: frames fitted per band give a plan per band range
+_ROW_PASSES: dict = {}  # per worker process: plan key -> RowPass, oldest first (at most bandframes.KEEP)
 
 
 def local_cluster(workers: int, *, threads_per_pocl_worker: int | None = None, device: str | None = None):
@@ -92,18 +93,13 @@ def _row_pass(plan, settings, channels: int, data_range, sigma, backend: str | N
     key = (plan, repr(settings), channels, None if data_range is None else tuple(np.ravel(data_range)), sigma,
            backend)
     if key not in _ROW_PASSES:
-        from .api import plan_spectra, solver_options
-        from .pipeline import RowPass
-        from .solvers import make_solver
+        from .api import build_row_pass
 
-        device = os.environ.get("LFCL_DEVICE") or None
-        spectra = plan_spectra(plan, settings.frame, settings.frame_density, settings.dual)
-        solver = make_solver(backend, device, plan, solver_options(settings), settings.precision)
-        while len(_ROW_PASSES) >= KEEP_PASSES:  # a few plans at a time: device memory stays bounded
+        while len(_ROW_PASSES) >= KEEP:  # a few plans at a time: device memory stays bounded
             _ROW_PASSES.pop(next(iter(_ROW_PASSES)))
-        _ROW_PASSES[key] = RowPass(plan, spectra, solver, channels=channels,
-                                   guide=settings.guide_options if settings.guided else None,
-                                   data_range=data_range if data_range is not None else 1.0, sigma=sigma)
+        _ROW_PASSES[key] = build_row_pass(plan, settings, channels=channels, guided=settings.guided,
+                                          data_range=data_range, sigma=sigma, backend=backend,
+                                          device=os.environ.get("LFCL_DEVICE") or None)
     return _ROW_PASSES[key]
 
 

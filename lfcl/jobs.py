@@ -23,7 +23,15 @@ from typing import Any
 
 import numpy as np
 
-from .api import _parse_disparity, frame_channels, plan_spectra, resolve_plan, solver_options
+from .api import (
+    _parse_disparity,
+    build_row_pass,
+    check_luma_only,
+    frame_channels,
+    plan_spectra,
+    resolve_plan,
+    solver_options,
+)
 from .epi import EPIPlan
 from .options import Options
 from .pipeline import RowPass, from_float, run_blocks, to_float
@@ -105,6 +113,7 @@ def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, dispar
     settings = Options(**(options or {}))
     with open_source() as probe:
         h, w, c, dtype, n = probe.height, probe.width, probe.channels, probe.dtype, len(probe.files)
+    check_luma_only(settings, c)
     drange = _parse_disparity(disparity)
     guided = settings.guide != "none"
     sample = sample_rows(open_source()) if drange is None or guided else None
@@ -173,24 +182,25 @@ def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, dispar
         store.mark_done(done)
         bar.update(1)
 
-    def build(plan_, settings_, solver_=None) -> RowPass:
-        solver_ = solver_ or make_solver(backend, device, plan_, solver_options(settings_), settings_.precision)
-        spectra_ = spectra if plan_ is plan else plan_spectra(plan_, settings_.frame, settings_.frame_density,
-                                                              settings_.dual)
-        return RowPass(plan_, spectra_, solver_, channels=c, guide=settings_.guide_options if guided else None,
-                       data_range=data_range if data_range is not None else 1.0, sigma=sigma)
+    def build(plan_, settings_) -> RowPass:
+        return build_row_pass(plan_, settings_, channels=c, guided=guided, data_range=data_range, sigma=sigma,
+                              backend=backend, device=device)
 
+    row_pass: Any = None
+    if client is None:
+        row_pass = build_row_pass(plan, settings, channels=c, guided=guided, data_range=data_range, sigma=sigma,
+                                  backend=backend, device=device, solver=solver, spectra=spectra)
     frames = None
     if fitted:
         from .bandframes import BandFrames
 
-        frames = BandFrames(drange, lambda r: resolve_plan(n, w, rate, r, requested, guided)[:2], build)
+        frames = BandFrames(drange, (plan, settings), lambda r: resolve_plan(n, w, rate, r, requested, guided)[:2],
+                            build, scene_pass=row_pass)
     details: dict = {"frame_channels": frame_channels(spectra), "_start": start}
     try:
         if todo:
             if client is None:
-                row_pass = frames or build(plan, settings, solver)
-                details["solve_wait_seconds"] = round(run_blocks(row_pass, todo, load, save), 3)
+                details["solve_wait_seconds"] = round(run_blocks(frames or row_pass, todo, load, save), 3)
                 details.update(solver.details() if solver is not None else {})
             else:
                 from .distributed import solve_bands

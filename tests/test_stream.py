@@ -118,6 +118,15 @@ def test_a_grid_killed_in_its_column_pass_resumes_to_the_uninterrupted_result(gr
     assert _images(out) == _images(reference)
     assert not (out / WORK_DIR).exists()
 
+
+def test_the_streamed_run_honours_luma_only(reference, row_folder, tmp_path):
+    out = tmp_path / "luma"
+    assert main(["reconstruct", str(row_folder), "-o", str(out), "--luma-only"] + ARGS) == 0
+    assert json.loads((out / "manifest.json").read_text())["parameters"]["luma_only"] is True
+    luma, full = read_folder(out).loaded(), read_folder(reference).loaded()
+    np.testing.assert_array_equal(luma[::2], full[::2])  # captured views exact through the colour transform
+    assert np.abs(luma.astype(int) - full.astype(int)).max() > 0  # it did take the luma-only path
+
 def test_a_full_disk_is_one_line_leaves_no_partial_image_and_resumes(reference, row_folder, tmp_path, monkeypatch,
                                                                      capsys):
     import lfcl.stream as stream
