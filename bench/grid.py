@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from lfcl.baselines import blend_grid, dibr_grid  # noqa: E402
-from lfcl.grid import reconstruct_grid  # noqa: E402
+from lfcl.grid import mean_of_orders, reconstruct_grid  # noqa: E402
 from lfcl.io import hci_disparity_range, read_grid  # noqa: E402
 from lfcl.metrics import psnr  # noqa: E402
 
@@ -37,15 +37,6 @@ def score(out: np.ndarray, truth: np.ndarray, step: int) -> dict:
     p = [psnr(out[i, j], truth[i, j]) for i in range(truth.shape[0]) for j in range(truth.shape[1])
          if i % step or j % step]
     return {"psnr_mean": float(np.mean(p)), "psnr_min": float(np.min(p))}
-
-
-def mean_of_orders(a: np.ndarray, b: np.ndarray, inputs: np.ndarray) -> np.ndarray:
-    """What ``reconstruct_grid(order="mean")`` returns, from its two passes (see lfcl.grid)."""
-    mean = (a.astype(np.float64) + b.astype(np.float64)) / 2
-    out = np.rint(mean).astype(a.dtype) if a.dtype.kind in "ui" else mean.astype(a.dtype)
-    step = (out.shape[0] - 1) // (inputs.shape[0] - 1)
-    out[::step, ::step] = inputs
-    return out
 
 
 def report(results: list, s: dict, step: int, name: str, seconds: float) -> None:
@@ -97,7 +88,7 @@ def main(argv=None) -> int:
             report(results, score(out, truth, step), step, name, seconds)
         if "mean" in orders and {"rows", "columns"} <= set(orders):
             (a, ta), (b, tb) = done[f"lfcl {args.quality}, rows first"], done[f"lfcl {args.quality}, columns first"]
-            out = mean_of_orders(a, b, inputs)
+            out = mean_of_orders(a, b, inputs, (step, step))
             report(results, score(out, truth, step), step, f"lfcl {args.quality}, mean of both", ta + tb)
     lines = [f"HCI Tower 4-D, central {args.window} x {args.window} window, PSNR mean / min of the synthesised views:",
              "", "| case | method | PSNR mean / min (dB) | seconds |", "|---|---|---|---|"]

@@ -97,6 +97,15 @@ def _pass_columns(grid: np.ndarray, rate: int, disparity, records: list, kw: dic
     return np.stack(out, axis=1)
 
 
+def mean_of_orders(rows_first: np.ndarray, columns_first: np.ndarray, inputs: np.ndarray,
+                   rates: tuple[int, int]) -> np.ndarray:
+    """The mean of the two orders' dense grids in the inputs' dtype, the captured views exact."""
+    mean = (rows_first.astype(np.float64) + columns_first.astype(np.float64)) / 2
+    out = np.rint(mean).astype(inputs.dtype) if inputs.dtype.kind in "ui" else mean.astype(inputs.dtype)
+    out[:: rates[0], :: rates[1]] = inputs
+    return out
+
+
 def reconstruct_grid(views: Any, rate: RateArg, **options: Any) -> np.ndarray:
     """Synthesise the dense grid between a grid of captured views.
 
@@ -155,10 +164,7 @@ def reconstruct_grid_with_info(
     elif order == "columns":
         out = columns_first()
     else:
-        a, b = rows_first(), columns_first()
-        mean = (a.astype(np.float64) + b.astype(np.float64)) / 2
-        out = np.rint(mean).astype(arr.dtype) if arr.dtype.kind in "ui" else mean.astype(arr.dtype)
-        out[::ry, ::rx] = arr
+        out = mean_of_orders(rows_first(), columns_first(), arr, (ry, rx))
     if grey:
         out = out[..., 0]
     return GridReconstruction(out, (ry, rx), dh, dv, order, time.perf_counter() - start, records)
