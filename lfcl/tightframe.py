@@ -94,6 +94,13 @@ def tight_frame_spectra(scales: int, shape: tuple[int, int], slope: float, direc
             channels.append(band * _bump(x - k))
     channels.append(np.broadcast_to(levels[0], (h, u.shape[1])))
     dec = np.ascontiguousarray(np.array(channels, dtype=np.float64))
+    if w % 2 == 0:
+        # the Nyquist column stands for u = +1/2 and -1/2 at once, where a direction's window
+        # sees the slopes v / u and -v / u: a real even filter needs it symmetric in v (the
+        # engine's pair transform relies on that: without it EPI 2p leaked into 2p + 1).
+        # The RMS of the two keeps the frame tight (sum of squares 1 where both were 1).
+        nyquist = dec[:, :, -1]
+        dec[:, :, -1] = np.sqrt(0.5 * (nyquist**2 + nyquist[:, (-np.arange(h)) % h] ** 2))
     # l2 norm of each spatial kernel: the full plane's energy (the half spectrum counted twice
     # except the columns that are their own mirror) over H W
     weights = np.full(u.shape[1], 2.0)

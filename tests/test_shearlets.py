@@ -101,3 +101,19 @@ def test_stabilised_dual_caps_the_partition_at_one_and_keeps_the_authors_elsewhe
     assert p_stab.max() <= 1.0 + 1e-12
     fine = p_auth <= 1.0
     np.testing.assert_array_equal(stab.rec[:, fine], auth.rec[:, fine])
+
+
+@pytest.mark.parametrize("width", [162, 161])
+def test_tight_frame_spectra_are_real_and_even(width):
+    """The engine transforms EPIs in pairs (real and imaginary part of one complex FFT), which
+    is exact only for filters with H(-w) = H(w); the Nyquist column of an even width stands for
+    +1/2 and -1/2 at once and must be symmetric in omega_t too.  Tightness is kept."""
+    from lfcl.engine import full_spectrum
+    from lfcl.tightframe import directions_per_scale, tight_frame_spectra
+
+    h = 80
+    spectra = tight_frame_spectra(3, (h, width), 0.4, tuple(directions_per_scale(3, 3.2, 2.0)))
+    full = full_spectrum(spectra.dec, width)
+    mirrored = full[:, (-np.arange(h)) % h][:, :, (-np.arange(width)) % width]
+    assert np.abs(mirrored - full).max() < 1e-12
+    assert (spectra.dec**2).sum(axis=0).max() < 1 + 1e-9
