@@ -9,9 +9,13 @@ them alike; build and first call excluded and reported apart) for
 * the same NumPy solver with scipy.fft (workers = cores) and with pyFFTW (threads = cores)
   as its FFT, where installed: the best CPU peer;
 
-and the ratios lfcl / pyFFTW.  Ends with one JSON line of all figures.
+and the ratios lfcl / pyFFTW.  With lfcl's tight frame (``--frames tight``, the wedge of
+``--slope`` px per dense row: 1.0 is the widest, the least to prune) the engine is also
+timed with pruned transforms off (``opencl_unpruned``), side by side, and the fraction of
+the along-x column transforms pruning keeps is reported.  Ends with one JSON line of all
+figures.
 
-    python bench/solver.py [--sizes 256x640,512x512] [--scales 3,4,5] [--batch 16]
+    python bench/solver.py [--sizes 256x640,512x512] [--scales 3,4,5] [--batch 16] [--frames authors,tight]
 """
 
 from __future__ import annotations
@@ -37,11 +41,14 @@ def main(argv=None) -> int:
     ap.add_argument("--numpy-batch", type=int, default=4, help="EPIs for the (slower) NumPy solvers")
     ap.add_argument("--repeat", type=int, default=3, help="rounds; each times every solver in turn (medians)")
     ap.add_argument("--device")
+    ap.add_argument("--frames", default="authors", help="authors, tight or both (comma-separated)")
+    ap.add_argument("--slope", type=float, default=1.0, help="tight frame's wedge, px per dense row (0, 1]")
     args = ap.parse_args(argv)
     from lfcl.device import device_label, get_queue
-    from lfcl.engine import _Engine
+    from lfcl.engine import _Engine, device_filters
     from lfcl.reference import SolverOptions, solve
     from lfcl.shearlets import frame_spectra
+    from lfcl.tightframe import directions_per_scale, tight_frame_spectra
 
     threads = os.cpu_count() or 1
     queue = get_queue(args.device)
@@ -75,46 +82,59 @@ def main(argv=None) -> int:
     print(f"device: {label}; NumPy peers with {threads} threads; float32; ms per EPI-iteration (DORE)")
     rows = []
     opts = SolverOptions(iterations=args.iterations)
-    for size in args.sizes.split(","):
+    configs = [(size, j, frame) for frame in args.frames.split(",") for size in args.sizes.split(",")
+               for j in (int(v) for v in args.scales.split(","))]
+    for size, j, frame in configs:
         h, w = (int(v) for v in size.split("x"))
-        for j in (int(v) for v in args.scales.split(",")):
+        if frame == "tight":  # the directions a plan with this wedge would use (lfcl.api.plan_spectra)
+            dirs = tuple(directions_per_scale(j, max(1.0, args.slope * 2**j), 2.0))
+            spectra = tight_frame_spectra(j, (h, w), args.slope, dirs)
+        else:
             spectra = frame_spectra(j, (h, w))
-            mask = np.zeros((h, w), np.float32)
-            mask[(h - 4 * 2**j) // 2 :: 2**j][:5] = 1
-            known = np.nonzero(mask[:, 0])[0]
-            rng = np.random.default_rng(0)
-            data = (rng.random((args.batch, h, w), dtype=np.float32) * mask)
-            row = {"size": [h, w], "scales": j, "K": spectra.channels, "batch": args.batch}
-            t0 = time.perf_counter()
-            engine = _Engine(queue, spectra, SolverOptions(iterations=1), "float32", mask[:, 0], known)
-            engine.solve(data[:2], batch=2)
-            row["opencl_setup_s"] = round(time.perf_counter() - t0, 3)
-            engine = _Engine(queue, spectra, opts, "float32", mask[:, 0], known)
-            engine.solve(data[:2], batch=2)
-            nb = args.numpy_batch
-            for peer in peers.values():
-                solve(data[:nb], mask, spectra, SolverOptions(iterations=1), fft=peer)  # plans (same shapes), caches
-            # every round times each solver in turn, so the shared machine's noise hits them alike
-            times = {name: [] for name in ["opencl", *peers]}
-            for _ in range(args.repeat):
+        mask = np.zeros((h, w), np.float32)
+        mask[(h - 4 * 2**j) // 2 :: 2**j][:5] = 1
+        known = np.nonzero(mask[:, 0])[0]
+        rng = np.random.default_rng(0)
+        data = (rng.random((args.batch, h, w), dtype=np.float32) * mask)
+        row = {"size": [h, w], "scales": j, "frame": frame, "K": spectra.channels, "batch": args.batch}
+        t0 = time.perf_counter()
+        engine = _Engine(queue, spectra, SolverOptions(iterations=1), "float32", mask[:, 0], known)
+        engine.solve(data[:2], batch=2)
+        row["opencl_setup_s"] = round(time.perf_counter() - t0, 3)
+        engine = _Engine(queue, spectra, opts, "float32", mask[:, 0], known)
+        engine.solve(data[:2], batch=2)
+        engines = {"opencl": engine}
+        if frame == "tight":
+            engines["opencl_unpruned"] = _Engine(queue, spectra, opts, "float32", mask[:, 0], known, pruned=False)
+            engines["opencl_unpruned"].solve(data[:2], batch=2)
+            row["kept_columns"] = round(device_filters(queue.context, spectra, np.float32).kept_fraction, 3)
+        nb = args.numpy_batch
+        for peer in peers.values():
+            solve(data[:nb], mask, spectra, SolverOptions(iterations=1), fft=peer)  # plans (same shapes), caches
+        # every round times each solver in turn, so the shared machine's noise hits them alike
+        times = {name: [] for name in [*engines, *peers]}
+        for _ in range(args.repeat):
+            for name, eng in engines.items():
                 t0 = time.perf_counter()
-                engine.solve(data, batch=args.batch)
-                times["opencl"].append((time.perf_counter() - t0) / (args.batch * args.iterations))
-                for name, peer in peers.items():
-                    t0 = time.perf_counter()
-                    solve(data[:nb], mask, spectra, opts, fft=peer)
-                    times[name].append((time.perf_counter() - t0) / (nb * args.iterations))
-            for name, t in times.items():
-                row[f"{name}_ms"] = 1e3 * float(np.median(t))
-            if "pyfftw_ms" in row:
-                row["ratio_opencl_pyfftw"] = row["opencl_ms"] / row["pyfftw_ms"]
-            rows.append(row)
-            print(f"{h}x{w} J={j} K={spectra.channels:3d}: opencl {row['opencl_ms']:7.1f}  "
-                  f"numpy {row['numpy_ms']:7.1f}  "
-                  f"scipy {row.get('scipy_ms', float('nan')):7.1f}  pyfftw {row.get('pyfftw_ms', float('nan')):7.1f}  "
-                  f"ratio opencl/pyfftw {row.get('ratio_opencl_pyfftw', float('nan')):.2f}  "
-                  f"(setup {row['opencl_setup_s']} s)",
-                  flush=True)
+                eng.solve(data, batch=args.batch)
+                times[name].append((time.perf_counter() - t0) / (args.batch * args.iterations))
+            for name, peer in peers.items():
+                t0 = time.perf_counter()
+                solve(data[:nb], mask, spectra, opts, fft=peer)
+                times[name].append((time.perf_counter() - t0) / (nb * args.iterations))
+        for name, t in times.items():
+            row[f"{name}_ms"] = 1e3 * float(np.median(t))
+        if "pyfftw_ms" in row:
+            row["ratio_opencl_pyfftw"] = row["opencl_ms"] / row["pyfftw_ms"]
+        rows.append(row)
+        extra = (f"  unpruned {row['opencl_unpruned_ms']:7.1f} (kept {row['kept_columns']})"
+                 if "opencl_unpruned_ms" in row else "")
+        print(f"{h}x{w} J={j} {frame} K={spectra.channels:3d}: opencl {row['opencl_ms']:7.1f}{extra}  "
+              f"numpy {row['numpy_ms']:7.1f}  "
+              f"scipy {row.get('scipy_ms', float('nan')):7.1f}  pyfftw {row.get('pyfftw_ms', float('nan')):7.1f}  "
+              f"ratio opencl/pyfftw {row.get('ratio_opencl_pyfftw', float('nan')):.2f}  "
+              f"(setup {row['opencl_setup_s']} s)",
+              flush=True)
     print(json.dumps({"bench": "solver", "device": label, "threads": threads, "rows": rows}))
     return 0
 

@@ -7,7 +7,8 @@
  * the frame is real and even in frequency, filtering the pair is filtering each EPI.
  *
  * Design for CPUs (PoCL vectorises across the work-items of a work-group) and GPUs alike:
- * work-item (c, j, b) does butterfly j of column c of transform b, so neighbouring
+ * work-item (c, j, b) does butterfly j of column c = col0 + get_global_id(0) of transform b
+ * (a launch may cover only a range of the C columns: pruned transforms), so neighbouring
  * work-items load and store neighbouring, contiguous floats of both planes and share the
  * twiddle (a broadcast from a table computed in float64 on the host).  The axis that is
  * contiguous in memory goes through transpose.cl.
@@ -28,12 +29,12 @@
  * the loads and stores keep LLVM from vectorising across work-items. */
 #define STOCKHAM(NAME, R, SIGN, LM, SM)                                                          \
     __kernel void NAME(__global const real_t *restrict in, __global real_t *restrict out,        \
-                       __global const real_t *restrict tw, const int N, const int Ns,            \
-                       const int twoff, const real_t tau, __global const real_t *restrict lfilt, \
-                       const long lfoff, __global const real_t *restrict sfilt, const long sfoff) \
+                       __global const real_t *restrict tw, const int N, const int C,             \
+                       const int col0, const int Ns, const int twoff, const real_t tau,          \
+                       __global const real_t *restrict lfilt, const long lfoff,                  \
+                       __global const real_t *restrict sfilt, const long sfoff)                  \
     {                                                                                            \
-        const int c = get_global_id(0);                                                          \
-        const int C = get_global_size(0);                                                        \
+        const int c = col0 + get_global_id(0);                                                   \
         const int j = get_global_id(1);                                                          \
         const size_t plane = (size_t)N * (size_t)C;                                              \
         const size_t base = (size_t)get_global_id(2) * 2 * plane;                                \

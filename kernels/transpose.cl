@@ -1,5 +1,7 @@
 /* lfcl transposes between the two FFT axes: real planes (planes, R, C) -> (planes, C, R).
- * -D TILE=... (the local tile's side, GPUs) and -D REAL=float|double, from lfcl/programs.py. */
+ * -D TILE=... (the local tile's side, GPUs) and -D REAL=float|double, from lfcl/programs.py.
+ * A launch may cover only some rows or columns (a global offset, multiples of TILE): the
+ * pruned transforms of lfcl/fft.py transpose just the columns a filter keeps. */
 
 #include "precision.cl"
 
@@ -14,7 +16,7 @@ __kernel void transpose(__global const real_t *restrict in, __global real_t *res
     __local real_t tile[TILE][TILE + 1];
     const size_t base = (size_t)get_global_id(2) * (size_t)R * (size_t)C;
     const int lx = get_local_id(0), ly = get_local_id(1);
-    const int c0 = get_group_id(0) * TILE, r0 = get_group_id(1) * TILE;
+    const int c0 = get_global_id(0) - lx, r0 = get_global_id(1) - ly; /* honours a global offset */
     int c = c0 + lx, r = r0 + ly;
     if (c < C && r < R) tile[ly][lx] = in[base + (size_t)r * C + c];
     barrier(CLK_LOCAL_MEM_FENCE);
@@ -34,3 +36,11 @@ __kernel void transpose_block(__global const real_t *restrict in, __global real_
     if (r < R && c < C) out[base + (size_t)c * R + r] = in[base + (size_t)r * C + c];
 }
 
+
+/* Rows of real planes (planes, R, C) set to zero: work-item (c, r, plane); a launch covers
+ * the rows of one range (a global offset), for the pruned inverse's skipped columns. */
+__kernel void zero_rows(__global real_t *restrict out, const int R, const int C)
+{
+    const size_t base = (size_t)get_global_id(2) * (size_t)R * (size_t)C;
+    out[base + (size_t)get_global_id(1) * C + get_global_id(0)] = (real_t)0;
+}

@@ -25,7 +25,7 @@ import numpy as np
 from .cache import context_cached
 from .device import check_device, device_label, get_queue, has_fp64
 from .epi import EPIPlan
-from .fft import PairFFT2D, pair_plan
+from .fft import PRUNE_MAX_FRACTION, ColumnSupport, PairFFT2D, column_ranges, pair_plan
 from .programs import REDUCTION_WG, get_kernel
 from .reference import DORE_EPS, SolverOptions, StopRule, guided_data, interpolated_start, threshold_levels
 from .shearlets import FrameSpectra
@@ -64,9 +64,18 @@ class DeviceFilters:
         dec_t = np.transpose(full_spectrum(spectra.dec, w), (0, 2, 1)) * scale
         rec_t = np.transpose(full_spectrum(spectra.rec, w), (0, 2, 1)) * scale
         self.channels = spectra.channels
+        self.shape = (h, w)
         plane = w * h
         self.dec = upload(dec_t)
         self.rec = upload(rec_t)
+        # per channel, the spectrum columns (omega_t) where its analysis / synthesis filter is
+        # nonzero: the along-x transforms of the others are skipped (exact; lfcl's tight frame
+        # vanishes outside its wedges, the authors' spatial kernels nowhere, so they get None)
+        ranges = [column_ranges(np.any(a != 0, axis=0)) for a in (*dec_t, *rec_t)]
+        supports: list[ColumnSupport | None] = [
+            s if s.columns <= PRUNE_MAX_FRACTION * h else None for s in (ColumnSupport(rr, h) for rr in ranges)]
+        self.dec_support = supports[: self.channels]
+        self.rec_support = supports[self.channels :]
         self.lowpass = upload(dec_t[-1] * rec_t[-1] / scale)
         self.plane = plane
         self.plane_bytes = plane * real.itemsize
@@ -78,6 +87,12 @@ class DeviceFilters:
 
     def rec_k(self, k: int):
         return self.rec, k * self.plane
+
+    @property
+    def kept_fraction(self) -> float:
+        """Fraction of the along-x column transforms that pruning keeps (1.0: none skipped)."""
+        h = self.shape[0]
+        return float(np.mean([1.0 if s is None else s.columns / h for s in self.dec_support + self.rec_support]))
 
 
 @context_cached(maxsize=4, key=lambda spectra, dtype: spectra.key + (np.dtype(dtype).str,))
@@ -124,16 +139,17 @@ def bytes_per_epi(shape, dtype, guided: bool = False) -> int:
 def solve_on_device(queue, data: np.ndarray, row_mask: np.ndarray, known_rows: np.ndarray,
                     spectra: FrameSpectra, options: SolverOptions | None = None, *,
                     precision: str = "float32", batch: int | None = None, callback=None,
-                    guide=None) -> np.ndarray:
+                    guide=None, pruned: bool = True) -> np.ndarray:
     """Inpaint EPIs (B, H, W) with a per-row mask on an OpenCL queue; returns (B, H, W).
-    ``guide=(values, weights)`` as in :func:`lfcl.reference.solve`."""
-    engine = _Engine(queue, spectra, options or SolverOptions(), precision, row_mask, known_rows)
+    ``guide=(values, weights)`` as in :func:`lfcl.reference.solve`; ``pruned=False`` runs
+    every column transform (the same result: for tests and the bench)."""
+    engine = _Engine(queue, spectra, options or SolverOptions(), precision, row_mask, known_rows, pruned)
     return engine.solve(np.asarray(data), batch=batch, callback=callback, guide=guide)
 
 
 class _Engine:
     def __init__(self, queue, spectra: FrameSpectra, options: SolverOptions, precision: str,
-                 row_mask: np.ndarray, known_rows: np.ndarray):
+                 row_mask: np.ndarray, known_rows: np.ndarray, pruned: bool = True):
         if precision not in ("float32", "float64"):
             raise ValueError(f"precision must be 'float32' or 'float64', got {precision!r}")
         self.queue = queue
@@ -162,6 +178,11 @@ class _Engine:
         self.step = int(steps[0]) if known.size > 1 else 1
         self.known = int(known.size)
         self.levels = threshold_levels(options)
+        # pruned transforms: skip the along-x transforms of spectrum columns where a channel's
+        # filter is zero (same result; False runs every column, for tests and the bench)
+        channels = self.filters.channels
+        self.dec_support = self.filters.dec_support if pruned else [None] * channels
+        self.rec_support = self.filters.rec_support if pruned else [None] * channels
         self.alpha = self.real.type(options.relaxation)
         self._workspace: _Workspace | None = None
 
@@ -250,13 +271,19 @@ class _Engine:
             cl.enqueue_fill_buffer(q, ws.beta, np.zeros(1, self.real), 0, 2 * b * self.real.itemsize)
         scale = self.filters.thresholds_scale
         stop = StopRule(self.options.tolerance, len(self.levels))
+        # a pruned first channel stores only its own columns: the sum then starts from zeros
+        zero_acc = self.rec_support[0] is not None
         for i, level in enumerate(self.levels):
             fft.forward(q, ws.x, ws.work[0], pairs, out=ws.spectrum)
+            if zero_acc:
+                cl.enqueue_fill_buffer(q, ws.acc, np.zeros(1, self.real), 0, nbytes)
             for k in range(self.filters.channels):
-                coeff = fft.inverse(q, ws.spectrum, ws.work[0], ws.work[1], pairs, load_filter=self.filters.dec_k(k))
+                coeff = fft.inverse(q, ws.spectrum, ws.work[0], ws.work[1], pairs, load_filter=self.filters.dec_k(k),
+                                    support=self.dec_support[k])
                 other = ws.work[1] if coeff is ws.work[0] else ws.work[0]
                 fft.forward(q, coeff, other, pairs, out=ws.acc, tau=float(level * scale[k]),
-                            store_filter=self.filters.rec_k(k), accumulate=k > 0)
+                            store_filter=self.filters.rec_k(k), accumulate=k > 0 or zero_acc,
+                            support=self.rec_support[k])
             f_hat = fft.inverse(q, ws.acc, ws.work[0], ws.work[1], pairs)
             if dore:
                 for stage in (1, 2):

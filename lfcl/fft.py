@@ -38,7 +38,8 @@ from .programs import (
     stockham_kernels,
 )
 
-__all__ = ["factorize", "AxisFFT", "PairFFT2D", "rfft2", "irfft2", "fft2", "ifft2", "pair_plan", "axis_plan"]
+__all__ = ["factorize", "AxisFFT", "PairFFT2D", "ColumnSupport", "column_ranges",
+           "rfft2", "irfft2", "fft2", "ifft2", "pair_plan", "axis_plan"]
 
 
 def _cl():
@@ -126,17 +127,21 @@ class AxisFFT:
 
     def run(self, queue, src, a, b, batch: int, columns: int, inverse: bool = False, *,
             tau: float | None = None, load_filter=None, final=None, store_filter=None,
-            accumulate: bool = False, kernels: dict | None = None):
+            accumulate: bool = False, kernels: dict | None = None, ranges=None):
         """Transform src through a and b (ping-pong; b may be src); returns the result buffer.
 
         Fusions: ``tau`` thresholds the first load, ``load_filter=(buf, offset)`` multiplies
         it by a real filter plane; ``final`` receives the last pass's output, multiplied by
         ``store_filter=(buf, offset)`` and stored, or added when ``accumulate``.  Each
         combination is its own compiled kernel; ``kernels`` (from :func:`stockham_kernels`)
-        are used where they have it, the others built on their own.
+        are used where they have it, the others built on their own.  ``ranges``: transform
+        only these ``(start, count)`` column ranges (the others are neither read nor written).
         """
-        width = _local_columns(columns, min(256, queue.device.max_work_group_size))
-        local = (width, 1, 1) if width else None
+        limit = min(256, queue.device.max_work_group_size)
+        launches = []
+        for start, count in ranges if ranges is not None else ((0, columns),):
+            width = _local_columns(count, limit)
+            launches.append((np.int32(start), count, width))
         real = self.real.type
         cur_in, targets = src, (a, b)
         last = len(self.passes) - 1
@@ -157,11 +162,15 @@ class AxisFFT:
             kernel = kernels.get(variant) if kernels else None
             if kernel is None:
                 kernel = stockham_kernel(self.context, self.real, *variant)
-            kernel(
-                queue, (columns, self.n // r, batch), local, cur_in, dst, self.twiddles,
-                np.int32(self.n), np.int32(ns), np.int32(off), real(tau or 0.0),
-                lbuf, np.int64(loff), sbuf, np.int64(soff),
-            )
+            for start, count, width in launches:
+                # a narrow range gets several butterflies per work-group: PoCL's cost per
+                # group is fixed, a group of 16 x 1 work-items is mostly overhead
+                local = (width, _local_columns(self.n // r, max(1, limit // width)), 1) if width else None
+                kernel(
+                    queue, (count, self.n // r, batch), local, cur_in, dst, self.twiddles,
+                    np.int32(self.n), np.int32(columns), start, np.int32(ns), np.int32(off), real(tau or 0.0),
+                    lbuf, np.int64(loff), sbuf, np.int64(soff),
+                )
             cur_in = dst
         return cur_in
 
@@ -253,24 +262,86 @@ def fused_plan(context, n: int, dtype) -> FusedAxisFFT | None:
     return FusedAxisFFT(context, n, dtype, tc) if tc else None
 
 
-def transpose_planes(queue, context, dtype, src, dst, planes: int, rows: int, cols: int):
+def transpose_planes(queue, context, dtype, src, dst, planes: int, rows: int, cols: int, *,
+                     row_ranges=None, col_ranges=None):
     """Real planes (planes, rows, cols) -> (planes, cols, rows).
 
     GPUs: a local-memory tile (coalesced reads and writes); CPUs: 32 x 32 blocks of plain
-    copies (PoCL runs these 1.5-3x faster than the tile, see ``transpose_block``)."""
-    if prefers_fused(queue.device):
-        kernel = get_kernel(context, "transpose.cl", dtype, "transpose", (f"TILE={TILE}",))
-        gx = -(-cols // TILE) * TILE
-        gy = -(-rows // TILE) * TILE
-        kernel(queue, (gx, gy, planes), (TILE, TILE, 1), src, dst, np.int32(rows), np.int32(cols))
-        return
-    side = BLOCK
+    copies (PoCL runs these 1.5-3x faster than the tile, see ``transpose_block``).
+    ``row_ranges`` / ``col_ranges``: (start, count) ranges of source rows / columns to
+    transpose, the rest of ``dst`` left as it is (pruned transforms; starts multiples of 16)."""
+    tiled = prefers_fused(queue.device)
+    kernel = get_kernel(context, "transpose.cl", dtype, "transpose" if tiled else "transpose_block",
+                        (f"TILE={TILE}",))
+    side = TILE if tiled else BLOCK
     while side * side > queue.device.max_work_group_size:
         side //= 2
-    kernel = get_kernel(context, "transpose.cl", dtype, "transpose_block", (f"TILE={TILE}",))
-    gr = -(-rows // side) * side
-    gc = -(-cols // side) * side
-    kernel(queue, (gr, gc, planes), (side, side, 1), src, dst, np.int32(rows), np.int32(cols))
+    # launches as (axis, start, count) over the (rows, cols) of the source
+    if row_ranges is not None:
+        spans = [(start, count, 0, cols) for start, count in row_ranges]
+    elif col_ranges is not None:
+        spans = [(0, rows, start, count) for start, count in col_ranges]
+    else:
+        spans = [(0, rows, 0, cols)]
+    for r0, nr, c0, nc in spans:
+        if tiled:  # work-items (c, r): a range's count is rounded up to whole tiles, bounds-checked
+            kernel(queue, (-(-nc // side) * side, -(-nr // side) * side, planes), (side, side, 1), src, dst,
+                   np.int32(rows), np.int32(cols), global_offset=(c0, r0, 0))
+        else:  # work-items (r, c); a group may not reach past the range (its neighbours are not valid)
+            lr = (_local_columns(nr, side) or 1) if row_ranges is not None else side
+            lc = (_local_columns(nc, side) or 1) if col_ranges is not None else side
+            kernel(queue, (-(-nr // lr) * lr, -(-nc // lc) * lc, planes), (lr, lc, 1), src, dst,
+                   np.int32(rows), np.int32(cols), global_offset=(r0, c0, 0))
+
+
+def zero_rows(queue, context, dtype, buf, planes: int, rows: int, cols: int, ranges) -> None:
+    """Set the rows in ``ranges`` ((start, count)) of real planes (planes, rows, cols) to zero."""
+    kernel = get_kernel(context, "transpose.cl", dtype, "zero_rows", (f"TILE={TILE}",))
+    for start, count in ranges:
+        kernel(queue, (cols, count, planes), None, buf, np.int32(rows), np.int32(cols), global_offset=(0, start, 0))
+
+
+#: granularity of pruned column ranges: whole blocks of 16 columns keep PoCL's work-groups
+#: wide enough to vectorise (a range of 3 columns would run as work-groups of 1 or 3)
+PRUNE_ALIGN = 16
+#: prune a filter's transform only where it keeps at most this fraction of the columns
+#: (each range is a launch of its own; near-full supports gain nothing)
+PRUNE_MAX_FRACTION = 0.75
+
+
+class ColumnSupport:
+    """The columns of the transposed spectrum layout (W, H) where a filter is nonzero.
+
+    A channel's filter vanishes exactly outside a wedge of omega_t for lfcl's tight frame
+    (:mod:`lfcl.tightframe`), so the along-x transforms of the other columns see zeros
+    (inverse: the filtered load) or feed zeros (forward: the filtered store) and are
+    skipped: same output, fewer transforms.  ``ranges`` are the (start, count) launches,
+    rounded out to whole blocks of PRUNE_ALIGN columns, ``skipped`` the rest of the
+    ``total`` columns."""
+
+    def __init__(self, ranges: tuple[tuple[int, int], ...], total: int):
+        self.ranges = tuple((int(a), int(n)) for a, n in ranges)
+        self.total = int(total)
+        edges = [0] + [x for a, n in self.ranges for x in (a, a + n)] + [self.total]
+        self.skipped = tuple((a, b - a) for a, b in zip(edges[::2], edges[1::2]) if b > a)
+
+    @property
+    def columns(self) -> int:
+        return sum(count for _, count in self.ranges)
+
+
+def column_ranges(nonzero: np.ndarray, align: int = PRUNE_ALIGN) -> tuple[tuple[int, int], ...]:
+    """(start, count) ranges covering the True entries of a 1-D mask, each range rounded out
+    to multiples of ``align`` (clipped to the mask's length) and merged where they touch."""
+    n = nonzero.size
+    ranges: list[list[int]] = []
+    for i in np.flatnonzero(nonzero).tolist():
+        lo, hi = (i // align) * align, min(n, (i // align + 1) * align)
+        if ranges and lo <= ranges[-1][1]:
+            ranges[-1][1] = max(ranges[-1][1], hi)
+        else:
+            ranges.append([lo, hi])
+    return tuple((lo, hi - lo) for lo, hi in ranges)
 
 
 class PairFFT2D:
@@ -312,28 +383,42 @@ class PairFFT2D:
     def plane(self) -> int:
         return self.h * self.w
 
-    def forward(self, queue, x, work, pairs: int, *, out=None, tau=None, store_filter=None, accumulate=False):
-        """x (clobbered) -> spectrum in ``out`` (or in x / work: the buffer is returned)."""
+    def forward(self, queue, x, work, pairs: int, *, out=None, tau=None, store_filter=None, accumulate=False,
+                support: ColumnSupport | None = None):
+        """x (clobbered) -> spectrum in ``out`` (or in x / work: the buffer is returned).
+
+        ``support`` (with a ``store_filter`` zero outside it): only those spectrum columns
+        are transformed along x and stored; the others of ``out`` are left as they were
+        (so with ``accumulate`` they keep their sum).  The fused path ignores it."""
         if self.fused_t is not None and self.fused_x is not None:
             self.fused_t.run(queue, x, work, pairs, self.w, tau=tau, transpose_out=True)
             return self.fused_x.run(queue, work, out if out is not None else x, pairs, self.h,
                                     store_filter=store_filter, accumulate=accumulate)
         r1 = self.along_t.run(queue, x, work, x, pairs, self.w, tau=tau, kernels=self.kernels)
         other = work if r1 is x else x
-        transpose_planes(queue, self.context, self.real, r1, other, 2 * pairs, self.h, self.w)
+        transpose_planes(queue, self.context, self.real, r1, other, 2 * pairs, self.h, self.w,
+                         row_ranges=support.ranges if support else None)
         return self.along_x.run(queue, other, r1, other, pairs, self.h, final=out,
-                                store_filter=store_filter, accumulate=accumulate, kernels=self.kernels)
+                                store_filter=store_filter, accumulate=accumulate, kernels=self.kernels,
+                                ranges=support.ranges if support else None)
 
-    def inverse(self, queue, spectrum, work_a, work_b, pairs: int, *, load_filter=None):
-        """Spectrum (kept) -> planes in work_a or work_b (returned)."""
+    def inverse(self, queue, spectrum, work_a, work_b, pairs: int, *, load_filter=None,
+                support: ColumnSupport | None = None):
+        """Spectrum (kept) -> planes in work_a or work_b (returned).
+
+        ``support`` (with a ``load_filter`` zero outside it): only those spectrum columns
+        are transformed along x, the others enter the second axis as the zeros they are."""
         if self.fused_t is not None and self.fused_x is not None:
             self.fused_x.run(queue, spectrum, work_a, pairs, self.h, inverse=True, load_filter=load_filter,
                              transpose_out=True)
             return self.fused_t.run(queue, work_a, work_b, pairs, self.w, inverse=True)
         r1 = self.along_x.run(queue, spectrum, work_a, work_b, pairs, self.h, inverse=True, load_filter=load_filter,
-                              kernels=self.kernels)
+                              kernels=self.kernels, ranges=support.ranges if support else None)
         other = work_b if r1 is work_a else work_a
-        transpose_planes(queue, self.context, self.real, r1, other, 2 * pairs, self.w, self.h)
+        transpose_planes(queue, self.context, self.real, r1, other, 2 * pairs, self.w, self.h,
+                         col_ranges=support.ranges if support else None)
+        if support:  # the skipped columns' transforms are zero
+            zero_rows(queue, self.context, self.real, other, 2 * pairs, self.h, self.w, support.skipped)
         return self.along_t.run(queue, other, r1, other, pairs, self.w, inverse=True, kernels=self.kernels)
 
 

@@ -198,3 +198,64 @@ def test_ocl_icd_vendors_is_named_when_no_platform_is_found(monkeypatch):
     monkeypatch.setenv("OCL_ICD_VENDORS", "/nowhere")
     with pytest.raises(device.NoOpenCLError, match="OCL_ICD_VENDORS is set .*/nowhere.* hides the PoCL"):
         device.list_devices()
+
+
+def _tight_problem(count=4):
+    """lfcl's tight frame on an 80 x 162 EPI (range 0..3 px at rate 8): its channels vanish
+    outside their wedges, so most of them have along-x transforms to prune."""
+    from lfcl.api import plan_spectra
+    from lfcl.epi import plan_epis
+
+    plan = plan_epis(3, 100, 8, 0.0, 3.0)
+    spectra = plan_spectra(plan, "tight")
+    mask = plan.mask()
+    rng = np.random.default_rng(5)
+    data = rng.random((count, plan.epi_height, plan.epi_width)) * mask
+    return data, mask, spectra, plan
+
+
+def test_engine_reproduces_the_reference_with_the_tight_frame(cl_queue):
+    """The pair transform needs real even filters: before the tight frame's Nyquist column was
+    made symmetric, EPI 2p leaked into EPI 2p + 1 (0.17 on a [0, 1] scale)."""
+    data, mask, spectra, plan = _tight_problem(3)
+    options = SolverOptions(iterations=10)
+    for precision in _precisions(cl_queue):
+        ref = solve(data, mask, spectra, options, precision=precision)
+        dev = solve_on_device(cl_queue, data, mask[:, 0], plan.known_rows, spectra, options, precision=precision)
+        diff = np.abs(ref.astype(np.float64) - dev)
+        if precision == "float64":
+            assert diff.max() < 1e-8
+        else:
+            assert diff.max() < 0.03 and np.percentile(diff, 99.9) < 2e-3
+
+
+def test_pruned_transforms_reproduce_the_unpruned_path(cl_queue):
+    """Skipping the along-x transforms of the columns a channel's filter zeroes changes
+    nothing but the work: the skipped columns contribute exact zeros (bounds: round-off)."""
+    from lfcl.engine import device_filters
+
+    data, mask, spectra, plan = _tight_problem()
+    filters = device_filters(cl_queue.context, spectra, np.float32)
+    pruned = [s for s in filters.dec_support + filters.rec_support if s is not None]
+    assert len(pruned) >= spectra.channels and filters.kept_fraction < 0.6  # the test prunes
+    options = SolverOptions(iterations=6)
+    for precision in _precisions(cl_queue):
+        a = solve_on_device(cl_queue, data, mask[:, 0], plan.known_rows, spectra, options, precision=precision)
+        b = solve_on_device(cl_queue, data, mask[:, 0], plan.known_rows, spectra, options, precision=precision,
+                            pruned=False)
+        assert np.abs(a - b).max() <= (1e-12 if precision == "float64" else 1e-6)
+
+
+def test_column_ranges_round_out_to_whole_blocks():
+    from lfcl.fft import ColumnSupport, column_ranges
+
+    mask = np.zeros(100, bool)
+    mask[[3, 20, 21, 70]] = True
+    ranges = column_ranges(mask, align=16)
+    assert ranges == ((0, 32), (64, 16))
+    support = ColumnSupport(ranges, 100)
+    assert support.columns == 48 and support.skipped == ((32, 32), (80, 20))
+    mask[:] = False
+    mask[[0, 99]] = True  # a wedge through omega_t = 0 wraps around: two ranges, the last clipped
+    assert column_ranges(mask, align=16) == ((0, 16), (96, 4))
+    assert ColumnSupport(((0, 100),), 100).skipped == ()
