@@ -112,6 +112,28 @@ def fill_holes(image: np.ndarray, disparity: np.ndarray, valid: np.ndarray) -> n
     return out
 
 
+def fill_cracks(disparity: np.ndarray, valid: np.ndarray, max_gap: int = 2, tolerance: float = 1.0):
+    """Close the cracks of a forward-warped disparity map: holes of at most ``max_gap`` px
+    between two valid pixels whose disparities differ by at most ``tolerance`` px (one
+    surface, stretched, or target pixels that rounding skipped: at t = 1/2 an integer
+    disparity lands every pixel on x - 1/2, half of them on one target), filled with the
+    linear interpolation of the two.  A disocclusion (a jump of disparity across the hole)
+    stays a hole.  Returns (disparity, valid), new arrays."""
+    h, w = valid.shape
+    left = _nearest_valid(valid, True)
+    right = _nearest_valid(valid, False)
+    rows = np.arange(h)[:, None]
+    d_left = disparity[rows, np.maximum(left, 0)]
+    d_right = disparity[rows, np.maximum(right, 0)]
+    gap = right - left - 1
+    crack = ~valid & (left >= 0) & (right >= 0) & (gap <= max_gap)
+    crack &= np.abs(d_left - d_right) <= tolerance
+    x = np.arange(w)[None, :]
+    frac = (x - left) / np.maximum(right - left, 1)
+    filled = np.where(crack, (1 - frac) * d_left + frac * d_right, disparity)
+    return filled, valid | crack
+
+
 def _sample_rows(image: np.ndarray, x: np.ndarray) -> np.ndarray:
     """image (H, W[, C]) sampled at real column positions x (H, W), clamped to the image:
     lfcl's own cubic row sampler (Keys, as the shears; linear interpolation blurs fine
@@ -154,12 +176,16 @@ class WarpedPair:
         return fill_holes(wa * self.a + wb * self.b, disp, va | vb), mix, disp
 
 
-def warp_pair(floats: np.ndarray, disparities: np.ndarray, i: int, t: float) -> WarpedPair:
-    """Inputs i and i + 1 (float views (n, H, W[, C]), maps (n, H, W)) warped to fraction t."""
+def warp_pair(floats: np.ndarray, disparities: np.ndarray, i: int, t: float, close_cracks: bool = True) -> WarpedPair:
+    """Inputs i and i + 1 (float views (n, H, W[, C]), maps (n, H, W)) warped to fraction t;
+    ``close_cracks=False``: the warped maps' cracks stay holes (the baseline before 2026-12)."""
     x = np.arange(floats.shape[2])[None, :].astype(np.float64)
     # the novel view's disparity as seen from each input (forward-warped, z-ordered) ...
     _, da, va = forward_warp(disparities[i], disparities[i], t)
     _, db, vb = forward_warp(disparities[i + 1], disparities[i + 1], t - 1)
+    if close_cracks:  # a crack is not a disocclusion: the input sees it, sample it there
+        da, va = fill_cracks(da, va)
+        db, vb = fill_cracks(db, vb)
     # ... through which each input is sampled: novel x is at x + t d in view i and at
     # x - (1 - t) d in view i + 1
     a = _sample_rows(floats[i], x + t * np.where(va, da, 0.0))

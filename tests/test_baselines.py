@@ -85,3 +85,35 @@ def test_sub_pixel_refinement_removes_pixel_locking():
         assert abs(np.median(plain[inner]) - d) > 0.1  # locked toward the nearest whole pixel
         assert abs(np.median(refined[inner]) - d) < 0.02  # no bias left
         assert np.median(np.abs(refined[inner] - d)) < 0.4 * np.median(np.abs(plain[inner] - d))
+
+
+def test_dibr_closes_the_cracks_of_an_integer_disparity_at_half_way():
+    """At t = 1/2 every pixel of a plane with disparity 1 lands on x - 1/2, and rounding puts
+    pairs of them on one target: before cracks were closed, every other novel pixel was a
+    hole in both warped maps and copied from its neighbour (a one-pixel smear)."""
+    rng = np.random.default_rng(4)
+    texture = np.convolve(rng.random(160), np.ones(5) / 5, "same")[10:150]  # smooth: interpolation agrees
+    x = np.arange(120)
+    # view i at x + 20 - i: content at x in view 0 is at x + 1 in view 1, disparity -1 (HCI sign)
+    views = np.stack([np.interp(x + 20 - i, np.arange(140), texture) for i in (0, 0.5, 1)])[:, None, :]
+    views = np.repeat(views, 3, axis=1)
+    maps = -np.ones((2, 3, 120))
+    out = dibr(views[::2], 2, maps)
+    interior = slice(8, -8)
+    new = np.abs(out[1] - views[1])[:, interior].mean()  # the sampler's (cubic) interpolation error
+    floats = views[::2].astype(np.float64)
+    from lfcl.baselines import warp_pair
+
+    smeared = warp_pair(floats, maps, 0, 0.5, close_cracks=False).blend()[0]
+    old = np.abs(smeared - views[1])[:, interior].mean()
+    assert new < 0.3 * old  # measured: 0.0059 against 0.026
+
+
+def test_fill_cracks_leaves_disocclusions_open():
+    from lfcl.baselines import fill_cracks
+
+    d = np.array([[2.0, 2.0, -np.inf, 2.2, 5.0, -np.inf, -np.inf, 0.0, 0.0]])
+    valid = np.isfinite(d)
+    filled, ok = fill_cracks(d, valid)
+    assert ok[0, 2] and abs(filled[0, 2] - 2.1) < 1e-12  # a crack inside one surface
+    assert not ok[0, 5] and not ok[0, 6]  # a jump of 5 px across the hole: a disocclusion
