@@ -116,12 +116,12 @@ def main(argv=None) -> int:
                                     "tests/test_engine.py", "tests/test_guide.py"], min(150, left() - 100), env)
     save()
     fft = run([sys.executable, "bench/fft.py", "--device", index, "--repeat", "5", "--sizes", "256x640,512x512,96x600",
-               "--batches", "8,64"], min(60, left() - 70), env)
+               "--batches", "8,64", "--radices", "16,64"], min(60, left() - 70), env)  # fewer, larger passes
     fft["result"] = last_json(fft.get("stdout_tail", ""))
     report["steps"]["fft"] = fft
     save()
     solver = run([sys.executable, "bench/solver.py", "--device", index, "--repeat", "2", "--sizes", "256x640,512x512",
-                  "--scales", "3,4,5"], min(80, left() - 40), env)
+                  "--scales", "3,4", "--frames", "authors,tight"], min(80, left() - 40), env)  # + pruned
     solver["result"] = last_json(solver.get("stdout_tail", ""))
     report["steps"]["solver"] = solver
     save()

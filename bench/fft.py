@@ -16,7 +16,10 @@ the shared machine hits them alike), and the ratios to FFTW (FFTW runs in the ca
 it has no queue latency: its single and streamed times are the same).  Program build and first-call
 planning are timed separately.  Ends with one JSON line of all figures.
 
-    python bench/fft.py [--sizes 256x640,512x512] [--batches 8,64] [--repeat 7]
+``--radices 16,64`` adds, side by side, the streamed transform with the fewest passes of
+radix up to each limit (generated composite butterflies, :mod:`lfcl.butterflies`).
+
+    python bench/fft.py [--sizes 256x640,512x512] [--batches 8,64] [--repeat 7] [--radices 16,64]
 """
 
 from __future__ import annotations
@@ -61,6 +64,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--stream", type=int, default=8, help="calls queued per finish for the streamed time")
     ap.add_argument("--device")
+    ap.add_argument("--radices", default="", help="radix limits to compare (fewest passes), e.g. 16,64")
     args = ap.parse_args(argv)
     import pyopencl.array as cla
 
@@ -111,6 +115,16 @@ def main(argv=None) -> int:
                 "lfcl_rfft2": (lambda xd=xd: fft.rfft2(xd), queue.finish, 1),
                 "numpy": (lambda x=x: np.fft.rfft2(x), nothing, 1),
             }
+            for limit in (int(v) for v in args.radices.split(",") if v):
+                alt = fft.pair_plan(queue.context, (h, w), np.float32, max_radix=limit)
+                alt.forward(queue, xd.data, work.data, batch // 2, out=out.data)
+                row[f"radices_{limit}"] = [alt.along_t.radices, alt.along_x.radices]
+
+                def forward_alt(alt=alt, xd=xd, work=work, out=out, pairs=batch // 2):
+                    alt.forward(queue, xd.data, work.data, pairs, out=out.data)
+
+                fns[f"lfcl_streamed_r{limit}"] = (forward_alt, queue.finish, args.stream)
+            row["radices"] = [plan.along_t.radices, plan.along_x.radices]
             if sfft is not None:
                 fns["scipy"] = (lambda x=x: sfft.rfft2(x, workers=threads), nothing, 1)
             if pyfftw is not None:
@@ -132,6 +146,10 @@ def main(argv=None) -> int:
                   f"{row['lfcl_rfft2_us']:8.0f} {row['numpy_us']:8.0f} {row.get('scipy_us', nan):8.0f} "
                   f"{row.get('fftw_us', nan):8.0f} | {row.get('ratio_streamed_fftw', nan):13.2f} "
                   f"{row.get('ratio_single_fftw', nan):11.2f}  (first call {row['first_call_s']} s)")
+            for key in [k for k in row if k.startswith("lfcl_streamed_r")]:
+                limit = key[len("lfcl_streamed_r"):-3]
+                print(f"          radix <= {limit} {row['radices_' + limit]}: streamed {row[key]:8.0f} us, "
+                      f"{row[key] / row['lfcl_streamed_us']:.2f}x the default {row['radices']}")
     print(json.dumps({"bench": "fft", "device": label, "threads": threads, "rows": rows}))
     return 0
 

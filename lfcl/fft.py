@@ -22,6 +22,7 @@ cached.  The public helpers mirror NumPy on pyopencl arrays (interleaved complex
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
@@ -29,6 +30,7 @@ import numpy as np
 from .cache import context_cached
 from .programs import (
     BLOCK,
+    RADICES,
     TILE,
     complex_dtype,
     composite_twiddle_defines,
@@ -48,15 +50,21 @@ def _cl():
     return cl
 
 
-def factorize(n: int) -> list[int]:
+def factorize(n: int, max_radix: int | None = None) -> list[int]:
     """Radices for a length: as many 8s as the power of two allows, then 4 or 2, then 15s,
     5s and 3s, with a 4 and a 3 merged into one radix-12 pass and each 5 with a 3 into a
     radix-15 pass (one memory pass fewer each: on PoCL 96 = 8 x 12 ran 20 % faster than
-    8 x 4 x 3, 600 = 8 x 15 x 5 15 % faster than 8 x 5 x 5 x 3; 15 before 5 matters)."""
+    8 x 4 x 3, 600 = 8 x 15 x 5 15 % faster than 8 x 5 x 5 x 3; 15 before 5 matters).
+
+    ``max_radix``: instead, the fewest passes with radices up to it, generated composite
+    butterflies included (:mod:`lfcl.butterflies`; 256 = 16 x 16, 1350 = 54 x 25 at 64),
+    the most even split among those, larger radices first."""
     if n < 1:
         raise ValueError(f"FFT length must be >= 1, got {n}")
     if n == 1:
         return [1]
+    if max_radix is not None:
+        return _fewest_passes(n, max_radix)
     m, twos = n, 0
     while m % 2 == 0:
         m //= 2
@@ -78,6 +86,29 @@ def factorize(n: int) -> list[int]:
     return out + rest + [15] * fifteens + [5] * (counts[5] - fifteens) + [3] * (counts[3] - fifteens)
 
 
+@functools.lru_cache(maxsize=256)
+def _fewest_passes(n: int, max_radix: int) -> list[int]:
+    allowed = [r for r in RADICES if 1 < r <= max_radix]
+
+    @functools.cache
+    def best(m: int) -> tuple[int, int, tuple[int, ...]] | None:
+        if m == 1:
+            return (0, 0, ())
+        found = None
+        for r in allowed:
+            if m % r == 0:
+                rest = best(m // r)
+                if rest is not None:
+                    cand = (rest[0] + 1, max(rest[1], r), tuple(sorted(rest[2] + (r,), reverse=True)))
+                    found = cand if found is None or cand[:2] < found[:2] else found
+        return found
+
+    result = best(n)
+    if result is None:
+        raise ValueError(f"FFT length {n} is not of the form 2^a 3^b 5^c")
+    return list(result[2])
+
+
 def _local_columns(c: int, limit: int = 256) -> int | None:
     """Largest divisor of c not above limit (work-group width along the contiguous axis).
 
@@ -93,11 +124,11 @@ def _local_columns(c: int, limit: int = 256) -> int | None:
 class AxisFFT:
     """Complex FFT of length N along the row axis of planar (batch, N, C) arrays."""
 
-    def __init__(self, context, n: int, dtype):
+    def __init__(self, context, n: int, dtype, max_radix: int | None = None):
         cl = _cl()
         self.n = int(n)
         self.real = real_dtype(dtype)
-        self.radices = factorize(self.n)
+        self.radices = factorize(self.n, max_radix)
         self.context = context
         # twiddles in float64 on the host: tw[(t - 1) Ns + k] = exp(-2 pi i t k / (Ns R))
         tables, self.passes = [], []
@@ -176,9 +207,9 @@ class AxisFFT:
 
 
 @context_cached(maxsize=64)
-def axis_plan(context, n: int, dtype) -> AxisFFT:
-    """Cached :class:`AxisFFT` per (context, length, precision)."""
-    return AxisFFT(context, n, dtype)
+def axis_plan(context, n: int, dtype, max_radix: int | None = None) -> AxisFFT:
+    """Cached :class:`AxisFFT` per (context, length, precision, radix limit)."""
+    return AxisFFT(context, n, dtype, max_radix)
 
 
 class FusedAxisFFT:
@@ -352,12 +383,13 @@ class PairFFT2D:
     1 / (H W) into their filters).  Filters are real planes (W, H) in the spectrum layout.
     """
 
-    def __init__(self, context, shape: Sequence[int], dtype, fused: bool | None = None):
+    def __init__(self, context, shape: Sequence[int], dtype, fused: bool | None = None,
+                 max_radix: int | None = None):
         self.context = context
         self.h, self.w = int(shape[0]), int(shape[1])
         self.real = real_dtype(dtype)
-        self.along_t = axis_plan(context, self.h, dtype)
-        self.along_x = axis_plan(context, self.w, dtype)
+        self.along_t = axis_plan(context, self.h, dtype, max_radix)
+        self.along_x = axis_plan(context, self.w, dtype, max_radix)
         # one kernel per axis where a tile of columns fits the device's local memory; by
         # default only on GPUs (see fused_tile), fused=True forces it (tests), False never
         self.fused_t: FusedAxisFFT | None = None
@@ -422,14 +454,14 @@ class PairFFT2D:
         return self.along_t.run(queue, other, r1, other, pairs, self.w, inverse=True, kernels=self.kernels)
 
 
-def pair_plan(context, shape, dtype, fused: bool | None = None) -> PairFFT2D:
-    """Cached :class:`PairFFT2D` per (context, shape, precision, kernel choice)."""
-    return _pair_plan(context, int(shape[0]), int(shape[1]), real_dtype(dtype).str, fused)
+def pair_plan(context, shape, dtype, fused: bool | None = None, max_radix: int | None = None) -> PairFFT2D:
+    """Cached :class:`PairFFT2D` per (context, shape, precision, kernel choice, radix limit)."""
+    return _pair_plan(context, int(shape[0]), int(shape[1]), real_dtype(dtype).str, fused, max_radix)
 
 
 @context_cached(maxsize=32)
-def _pair_plan(context, h: int, w: int, real: str, fused: bool | None) -> PairFFT2D:
-    return PairFFT2D(context, (h, w), real, fused)
+def _pair_plan(context, h: int, w: int, real: str, fused: bool | None, max_radix: int | None) -> PairFFT2D:
+    return PairFFT2D(context, (h, w), real, fused, max_radix)
 
 
 # ---------------------------------------------------------------------------------------------

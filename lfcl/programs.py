@@ -17,6 +17,7 @@ from importlib import resources
 
 import numpy as np
 
+from .butterflies import GENERATED_RADICES, HAND_WRITTEN, butterfly_defines
 from .cache import context_cached
 
 __all__ = [
@@ -31,7 +32,7 @@ REDUCTION_WG = 64  # work-group of the DORE reductions (a power of two)
 
 LOAD_MODES = ("PLAIN", "THRESHOLD", "FILTER")
 STORE_MODES = ("PLAIN", "FILTER", "ACCUMULATE")
-RADICES = (1, 2, 3, 4, 5, 8, 12, 15)
+RADICES = HAND_WRITTEN + GENERATED_RADICES
 
 
 def real_dtype(dtype) -> np.dtype:
@@ -65,9 +66,13 @@ def _expand(name: str, seen: set) -> str:
 
 
 def composite_twiddle_defines(radix: int) -> str:
-    """``#define TW<R>_<e>_RE / _IM`` = cos / sin(2 pi e / R) for the exponents e = k1 n2
-    (k1 = 1 .. R/3 - 1, n2 = 1, 2) that the composite radix-R butterfly (R = 3 x R/3) uses,
-    in float64 with 17 significant digits."""
+    """What a radix's butterfly needs before the kernel source: for the hand-written composite
+    radix-12 and radix-15 butterflies (R = 3 x R/3), ``#define TW<R>_<e>_RE / _IM`` = cos /
+    sin(2 pi e / R) for the exponents e = k1 n2 (k1 = 1 .. R/3 - 1, n2 = 1, 2) in float64 with
+    17 significant digits; for a generated radix (:mod:`lfcl.butterflies`) its ``REP`` and
+    ``BF`` macros."""
+    if radix in GENERATED_RADICES:
+        return butterfly_defines(radix)
     if radix not in (12, 15):
         return ""
     exponents = sorted({k1 * n2 for k1 in range(1, radix // 3) for n2 in (1, 2)})

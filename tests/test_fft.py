@@ -118,3 +118,45 @@ def test_both_kernel_paths_of_the_pair_transform(cl_queue, dtype, shape, fused):
     expect = np.fft.ifft2((ref * filt).transpose(0, 2, 1)) * h * w
     bb = back.reshape(b // 2, 2, h, w)
     assert _rel(bb[:, 0] + 1j * bb[:, 1], expect) < 10 * _bound(dtype, shape)
+
+
+def test_fewest_passes_with_generated_radices():
+    assert factorize(256, max_radix=64) == [16, 16]  # two passes, the most even split
+    assert factorize(1350, max_radix=64) == [45, 30]
+    assert factorize(675, max_radix=32) == [27, 25]
+    assert factorize(48, max_radix=64) == [48]
+    assert factorize(640, max_radix=16) == [10, 8, 8]
+    assert int(np.prod(factorize(2 * 3 * 5 * 64, max_radix=64))) == 1920
+
+
+@pytest.mark.parametrize("shape,max_radix", [((256, 96), 16), ((192, 675), 32), ((48, 1350), 64), ((64, 640), 64),
+                                             ((30, 45), 64), ((81, 100), 16)],
+                         ids=lambda v: "x".join(map(str, v)) if isinstance(v, tuple) else str(v))
+def test_generated_composite_butterflies_match_numpy(cl_queue, dtype, shape, max_radix):
+    """Passes of radix 16 ... 64 (generated, lfcl/butterflies.py) in the solver's pair
+    transform: forward into the transposed layout and back."""
+    import pyopencl as cl
+
+    from lfcl.butterflies import GENERATED_RADICES
+    from lfcl.fft import pair_plan
+
+    h, w = shape
+    ctx = cl_queue.context
+    plan = pair_plan(ctx, shape, dtype, max_radix=max_radix)
+    assert set(plan.along_t.radices + plan.along_x.radices) & set(GENERATED_RADICES)
+    rng = np.random.default_rng(h + w)
+    z = rng.standard_normal((2, h, w)) + 1j * rng.standard_normal((2, h, w))
+    planar = np.ascontiguousarray(np.stack([z.real, z.imag], axis=1), dtype=dtype)
+    mf = cl.mem_flags
+    a = cl.Buffer(ctx, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=planar)
+    b, c = cl.Buffer(ctx, mf.READ_WRITE, planar.nbytes), cl.Buffer(ctx, mf.READ_WRITE, planar.nbytes)
+    spectrum = plan.forward(cl_queue, a, b, 2)
+    out = np.empty((2, 2, w, h), dtype)
+    cl.enqueue_copy(cl_queue, out, spectrum)
+    ref = np.fft.fft2(z)
+    assert _rel((out[:, 0] + 1j * out[:, 1]).transpose(0, 2, 1), ref) < _bound(dtype, (h, w))
+    other = b if spectrum is a else a
+    back = plan.inverse(cl_queue, spectrum, other, c, 2)
+    res = np.empty((2, 2, h, w), dtype)
+    cl.enqueue_copy(cl_queue, res, back)
+    assert _rel((res[:, 0] + 1j * res[:, 1]) / (h * w), z) < _bound(dtype, (h, w))
