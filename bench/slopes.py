@@ -44,12 +44,12 @@ VARIANTS = {
 }
 
 
-def sweep(dense: int, kind: str, steps: float, n: int) -> dict:
+def sweep(dense: int, kind: str, steps: float, n: int, variants: dict = VARIANTS) -> dict:
     rate = dense
     ds = np.round(np.arange(0, dense + 1e-9, 1.0 / steps), 4)
     border = dense
     result = {"dense_step": dense, "texture": kind, "disparities": ds.tolist(), "inputs": n, "psnr": {}, "seconds": {}}
-    for name, opts in VARIANTS.items():
+    for name, opts in variants.items():
         values, t0 = [], time.perf_counter()
         for d in ds:
             truth = layer_views(float(d), n, rate, kind)
@@ -96,14 +96,23 @@ def main(argv=None) -> int:
     ap.add_argument("--textures", default="broadband,natural")
     ap.add_argument("--steps", type=int, default=3, help="disparities per px for D <= 8 (above: 25 points in all)")
     ap.add_argument("--inputs", type=int, default=3)
+    ap.add_argument("--variants", help="';'-separated subset of: " + "; ".join(VARIANTS))
+    ap.add_argument("--merge", type=Path, help="an earlier slopes.json: the variants run now replace theirs in it")
     args = ap.parse_args(argv)
+    variants = {k: VARIANTS[k] for k in args.variants.split(";")} if args.variants else VARIANTS
     out_dir = ROOT / "bench" / "out"
     out_dir.mkdir(parents=True, exist_ok=True)
-    results = []
+    results = json.loads(args.merge.read_text()) if args.merge else []
     for dense in map(int, args.dense.split(",")):
         steps = args.steps if dense <= 8 else 24 / dense  # points per px: 25 points over the range above D = 8
         for kind in args.textures.split(","):
-            results.append(sweep(dense, kind, steps, args.inputs))
+            new = sweep(dense, kind, steps, args.inputs, variants)
+            old = next((r for r in results if (r["dense_step"], r["texture"]) == (dense, kind)), None)
+            if old is not None and old["disparities"] == new["disparities"]:
+                old["psnr"].update(new["psnr"])
+                old["seconds"].update(new["seconds"])
+            else:
+                results.append(new)
             (out_dir / "slopes.json").write_text(json.dumps(results, indent=1))
     figure(results, ROOT / "docs" / "slopes.png")
     print(f"wrote {out_dir / 'slopes.json'} and docs/slopes.png", file=sys.stderr)

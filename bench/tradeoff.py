@@ -64,6 +64,10 @@ POINTS = {
     "best": dict(quality="best", maps="estimated"),
     "balanced GT maps": dict(quality="balanced", maps="ground truth"),
     "balanced band frames": dict(quality="balanced", maps="estimated", frame_fit="band"),
+    # balanced before its frames were fitted per band (2026-12): one frame for the scene's range
+    "balanced scene frame": dict(quality="balanced", maps="estimated", frame_fit="scene"),
+    "best band frames": dict(quality="best", maps="estimated", frame_fit="band"),
+    "best scene frame": dict(quality="best", maps="estimated", frame_fit="scene"),
     "balanced unguided": dict(quality="balanced", guide="none"),
     "guided 5": dict(_GUIDE, iterations=5),
     "guided 10": dict(_GUIDE, iterations=10),

@@ -144,7 +144,7 @@ def solver_options(settings: Options) -> SolverOptions:
 def resolve_plan(n: int, width: int, rate: int, drange: tuple[float, float], settings: Options, guided: bool
                  ) -> tuple[EPIPlan, Options, str | None]:
     """The EPI plan for the range, and the settings with the preset's choices filled in
-    (iterations, first threshold, shear; guide "dibr" or "none").  The third value is the
+    (iterations, first threshold, shear, frame and frame fit; guide "dibr" or "none").  The third value is the
     preset that set the iterations (None when they were given)."""
     plan = plan_epis(n, width, rate, drange[0], drange[1], scales=settings.scales, dense_step=settings.dense_step,
                      fft_size=settings.fft_size, min_height=settings.min_height, shear=settings.shear or "lanczos6")
@@ -156,6 +156,7 @@ def resolve_plan(n: int, width: int, rate: int, drange: tuple[float, float], set
         lambda_max=settings.lambda_max if settings.lambda_max is not None else chosen.lambda_max,
         shear=plan.shear,
         frame=settings.frame or chosen.frame,
+        frame_fit=settings.frame_fit or chosen.frame_fit,
     )
     return plan, settings, (None if explicit else settings.quality)
 

@@ -73,7 +73,7 @@ class Options:
     dual: str = "stabilised"  # authors' frame: stabilised dual, or "authors" as published
     frame: str | None = None  # authors | tight | ensemble (the mean of both solves); None: from the preset
     frame_density: float = 2.0  # tight frame: directions per px of disparity at the finest scale
-    frame_fit: str = "scene"  # "band": each band of rows the smallest frame its own maps need (guided)
+    frame_fit: str | None = None  # "band": each band of rows the smallest frame its maps need (guided); None: preset
     luma_only: bool = False
     guide: str | None = None  # "dibr": disparity-guided solve; None / "none": plain; preset decides if None
     guide_options: GuideOptions = field(default_factory=GuideOptions)
@@ -92,7 +92,8 @@ class Options:
         _choice("dual", self.dual, DUALS)
         if self.frame is not None:
             _choice("frame", self.frame, FRAMES)
-        _choice("frame_fit", self.frame_fit, FRAME_FITS)
+        if self.frame_fit is not None:
+            _choice("frame_fit", self.frame_fit, FRAME_FITS)
         if self.guide is not None:
             _choice("guide", self.guide, GUIDES)
         _number("iterations", self.iterations, minimum=1, integer=True, optional=True)

@@ -26,6 +26,15 @@ def _precisions(queue):
     return ["float32", "float64"] if has_fp64(queue.device) else ["float32"]
 
 
+def _assert_matches_reference(ref, dev, precision):
+    """The module docstring's bounds: float64 round-off; float32 a flipped coefficient at most."""
+    diff = np.abs(ref.astype(np.float64) - dev)
+    if precision == "float64":
+        assert diff.max() < 1e-8
+    else:
+        assert diff.max() < 0.03 and np.percentile(diff, 99.9) < 2e-3
+
+
 @pytest.mark.parametrize("options", [SolverOptions(iterations=20), SolverOptions(method="iht", iterations=15)],
                          ids=["dore", "iht"])
 @pytest.mark.parametrize("count", [1, 3, 6])
@@ -35,11 +44,7 @@ def test_engine_reproduces_the_reference_solver(cl_queue, epi_problem, options, 
     for precision in _precisions(cl_queue):
         ref = solve(data, mask, spectra, options, precision=precision)
         dev = solve_on_device(cl_queue, data, mask[:, 0], plan.known_rows, spectra, options, precision=precision)
-        diff = np.abs(ref.astype(np.float64) - dev)
-        if precision == "float64":
-            assert diff.max() < 1e-8
-        else:
-            assert diff.max() < 0.03 and np.percentile(diff, 99.9) < 2e-3
+        _assert_matches_reference(ref, dev, precision)
 
 
 def _scene(rate=4):
@@ -160,11 +165,7 @@ def test_guided_engine_reproduces_the_guided_reference(cl_queue, epi_problem):
         ref = solve(data[:3], mask, spectra, options, precision=precision, guide=(values, weights))
         dev = solve_on_device(cl_queue, data[:3], mask[:, 0], plan.known_rows, spectra, options, precision=precision,
                               guide=(values, weights))
-        diff = np.abs(ref.astype(np.float64) - dev)
-        if precision == "float64":
-            assert diff.max() < 1e-8
-        else:
-            assert diff.max() < 0.03 and np.percentile(diff, 99.9) < 2e-3
+        _assert_matches_reference(ref, dev, precision)
 
 
 def test_a_device_that_aborts_the_process_becomes_a_one_line_error(cl_queue, monkeypatch, tmp_path):
@@ -222,11 +223,7 @@ def test_engine_reproduces_the_reference_with_the_tight_frame(cl_queue):
     for precision in _precisions(cl_queue):
         ref = solve(data, mask, spectra, options, precision=precision)
         dev = solve_on_device(cl_queue, data, mask[:, 0], plan.known_rows, spectra, options, precision=precision)
-        diff = np.abs(ref.astype(np.float64) - dev)
-        if precision == "float64":
-            assert diff.max() < 1e-8
-        else:
-            assert diff.max() < 0.03 and np.percentile(diff, 99.9) < 2e-3
+        _assert_matches_reference(ref, dev, precision)
 
 
 def test_pruned_transforms_reproduce_the_unpruned_path(cl_queue):
