@@ -16,8 +16,9 @@ the shared machine hits them alike), and the ratios to FFTW (FFTW runs in the ca
 it has no queue latency: its single and streamed times are the same).  Program build and first-call
 planning are timed separately.  Ends with one JSON line of all figures.
 
-``--radices 16,64`` adds, side by side, the streamed transform with the fewest passes of
-radix up to each limit (generated composite butterflies, :mod:`lfcl.butterflies`).
+``--radices 0,64`` adds, side by side, the streamed transform with the fewest passes of
+radix up to each limit (generated composite butterflies, :mod:`lfcl.butterflies`; 0: the
+classic radix-8/4/2/12/15/5/3 plans; the CPU default is radix <= 16).
 
     python bench/fft.py [--sizes 256x640,512x512] [--batches 8,64] [--repeat 7] [--radices 16,64]
 """

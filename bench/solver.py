@@ -43,6 +43,8 @@ def main(argv=None) -> int:
     ap.add_argument("--device")
     ap.add_argument("--frames", default="authors", help="authors, tight or both (comma-separated)")
     ap.add_argument("--slope", type=float, default=1.0, help="tight frame's wedge, px per dense row (0, 1]")
+    ap.add_argument("--radix-limit", type=int, help="also time the engine with FFT plans of the fewest passes of "
+                                                    "radix up to this, 0: the classic radix-8 plans (opencl_rN)")
     args = ap.parse_args(argv)
     from lfcl.device import device_label, get_queue
     from lfcl.engine import _Engine, device_filters
@@ -104,6 +106,10 @@ def main(argv=None) -> int:
         engine = _Engine(queue, spectra, opts, "float32", mask[:, 0], known)
         engine.solve(data[:2], batch=2)
         engines = {"opencl": engine}
+        if args.radix_limit is not None:
+            name = f"opencl_r{args.radix_limit}"
+            engines[name] = _Engine(queue, spectra, opts, "float32", mask[:, 0], known, max_radix=args.radix_limit)
+            engines[name].solve(data[:2], batch=2)
         if frame == "tight":
             engines["opencl_unpruned"] = _Engine(queue, spectra, opts, "float32", mask[:, 0], known, pruned=False)
             engines["opencl_unpruned"].solve(data[:2], batch=2)
@@ -129,6 +135,9 @@ def main(argv=None) -> int:
         rows.append(row)
         extra = (f"  unpruned {row['opencl_unpruned_ms']:7.1f} (kept {row['kept_columns']})"
                  if "opencl_unpruned_ms" in row else "")
+        if args.radix_limit is not None:
+            key = f"opencl_r{args.radix_limit}_ms"
+            extra += f"  radix<={args.radix_limit} {row[key]:7.1f} ({row[key] / row['opencl_ms']:.2f}x)"
         print(f"{h}x{w} J={j} {frame} K={spectra.channels:3d}: opencl {row['opencl_ms']:7.1f}{extra}  "
               f"numpy {row['numpy_ms']:7.1f}  "
               f"scipy {row.get('scipy_ms', float('nan')):7.1f}  pyfftw {row.get('pyfftw_ms', float('nan')):7.1f}  "

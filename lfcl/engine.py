@@ -149,7 +149,7 @@ def solve_on_device(queue, data: np.ndarray, row_mask: np.ndarray, known_rows: n
 
 class _Engine:
     def __init__(self, queue, spectra: FrameSpectra, options: SolverOptions, precision: str,
-                 row_mask: np.ndarray, known_rows: np.ndarray, pruned: bool = True):
+                 row_mask: np.ndarray, known_rows: np.ndarray, pruned: bool = True, max_radix: int | None = None):
         if precision not in ("float32", "float64"):
             raise ValueError(f"precision must be 'float32' or 'float64', got {precision!r}")
         self.queue = queue
@@ -160,7 +160,7 @@ class _Engine:
         h, w = spectra.shape
         self.shape = (h, w)
         self.options = options
-        self.fft: PairFFT2D = pair_plan(ctx, (h, w), self.real)
+        self.fft: PairFFT2D = pair_plan(ctx, (h, w), self.real, max_radix=max_radix)  # radix limit: lfcl.fft.factorize
         self.filters = device_filters(ctx, spectra, self.real)
         defines = (f"WG={REDUCTION_WG}",) + (("ACC_DOUBLE",) if has_fp64(queue.device) else ())
         self._defines = defines

@@ -1,8 +1,10 @@
 """Batched 2-D FFTs on OpenCL devices with lfcl's own Stockham kernels (``kernels/fft.cl``).
 
 Sizes 2^a 3^b 5^c along each axis, float32 everywhere and float64 where the device has it.
-A transform along the row axis of a (batch, N, C) array is a sequence of radix-8/4/2/12/15/5/3
-Stockham passes in which neighbouring work-items handle neighbouring (contiguous) columns;
+A transform along the row axis of a (batch, N, C) array is a sequence of Stockham passes
+(radix-8/4/2/12/15/5/3 on GPUs; on CPUs the fewest passes of radix up to 16, generated
+composites included: :data:`CPU_MAX_RADIX`) in which neighbouring work-items handle
+neighbouring (contiguous) columns;
 the axis that is contiguous in memory goes through a transpose first (32 x 32 blocks of
 plain copies on CPUs, a local-memory tile on GPUs), and spectra stay in that transposed
 (W, H) layout inside the solver.
@@ -56,14 +58,14 @@ def factorize(n: int, max_radix: int | None = None) -> list[int]:
     radix-15 pass (one memory pass fewer each: on PoCL 96 = 8 x 12 ran 20 % faster than
     8 x 4 x 3, 600 = 8 x 15 x 5 15 % faster than 8 x 5 x 5 x 3; 15 before 5 matters).
 
-    ``max_radix``: instead, the fewest passes with radices up to it, generated composite
-    butterflies included (:mod:`lfcl.butterflies`; 256 = 16 x 16, 1350 = 54 x 25 at 64),
-    the most even split among those, larger radices first."""
+    ``max_radix`` (None or 0: the above): instead, the fewest passes with radices up to it,
+    generated composite butterflies included (:mod:`lfcl.butterflies`; 256 = 16 x 16, 1350 =
+    45 x 30 at 64), the most even split among those, larger radices first."""
     if n < 1:
         raise ValueError(f"FFT length must be >= 1, got {n}")
     if n == 1:
         return [1]
-    if max_radix is not None:
+    if max_radix:
         return _fewest_passes(n, max_radix)
     m, twos = n, 0
     while m % 2 == 0:
@@ -107,6 +109,13 @@ def _fewest_passes(n: int, max_radix: int) -> list[int]:
     if result is None:
         raise ValueError(f"FFT length {n} is not of the form 2^a 3^b 5^c")
     return list(result[2])
+
+
+#: CPUs plan the fewest Stockham passes of radix up to 16 (generated 16, 10, 6, ... butterflies):
+#: measured on PoCL side by side (bench/solver.py --radix-limit 16, eight configurations) 0.80-0.97x
+#: the classic factorisation's time per solver iteration on seven, 1.07x on one; 32 and 64 spill
+#: registers and were 1.5-3.6x slower (bench/fft.py --radices).  GPUs keep the classic one (0).
+CPU_MAX_RADIX = 16
 
 
 def _local_columns(c: int, limit: int = 256) -> int | None:
@@ -388,6 +397,9 @@ class PairFFT2D:
         self.context = context
         self.h, self.w = int(shape[0]), int(shape[1])
         self.real = real_dtype(dtype)
+        if max_radix is None:  # the device's default (CPU_MAX_RADIX on CPUs)
+            max_radix = 0 if prefers_fused(context.devices[0]) else CPU_MAX_RADIX
+        self.max_radix = max_radix
         self.along_t = axis_plan(context, self.h, dtype, max_radix)
         self.along_x = axis_plan(context, self.w, dtype, max_radix)
         # one kernel per axis where a tile of columns fits the device's local memory; by
