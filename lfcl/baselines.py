@@ -94,15 +94,21 @@ def _nearest_valid(valid: np.ndarray, from_left: bool) -> np.ndarray:
     return out
 
 
+def _valid_neighbours(valid: np.ndarray, disparity: np.ndarray):
+    """Per pixel, the columns of the nearest valid pixels on its left and right (-1 if none)
+    and their disparities (meaningless where the column is -1)."""
+    left = _nearest_valid(valid, True)
+    right = _nearest_valid(valid, False)
+    rows = np.arange(valid.shape[0])[:, None]
+    return left, right, disparity[rows, np.maximum(left, 0)], disparity[rows, np.maximum(right, 0)]
+
+
 def fill_holes(image: np.ndarray, disparity: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """Fill holes from the valid neighbour on the row whose disparity is smaller (the
     background, which is what a disocclusion uncovers); rows with no valid pixel stay 0."""
-    h, w = valid.shape
-    left = _nearest_valid(valid, True)
-    right = _nearest_valid(valid, False)
-    rows = np.arange(h)[:, None]
-    d_left = np.where(left >= 0, disparity[rows, np.maximum(left, 0)], np.inf)
-    d_right = np.where(right >= 0, disparity[rows, np.maximum(right, 0)], np.inf)
+    left, right, d_left, d_right = _valid_neighbours(valid, disparity)
+    d_left = np.where(left >= 0, d_left, np.inf)
+    d_right = np.where(right >= 0, d_right, np.inf)
     pick = np.where(d_left <= d_right, left, right)
     pick = np.where(pick < 0, np.maximum(left, right), pick)
     out = image.copy()
@@ -119,16 +125,11 @@ def fill_cracks(disparity: np.ndarray, valid: np.ndarray, max_gap: int = 2, tole
     disparity lands every pixel on x - 1/2, half of them on one target), filled with the
     linear interpolation of the two.  A disocclusion (a jump of disparity across the hole)
     stays a hole.  Returns (disparity, valid), new arrays."""
-    h, w = valid.shape
-    left = _nearest_valid(valid, True)
-    right = _nearest_valid(valid, False)
-    rows = np.arange(h)[:, None]
-    d_left = disparity[rows, np.maximum(left, 0)]
-    d_right = disparity[rows, np.maximum(right, 0)]
+    left, right, d_left, d_right = _valid_neighbours(valid, disparity)
     gap = right - left - 1
     crack = ~valid & (left >= 0) & (right >= 0) & (gap <= max_gap)
     crack &= np.abs(d_left - d_right) <= tolerance
-    x = np.arange(w)[None, :]
+    x = np.arange(valid.shape[1])[None, :]
     frac = (x - left) / np.maximum(right - left, 1)
     filled = np.where(crack, (1 - frac) * d_left + frac * d_right, disparity)
     return filled, valid | crack

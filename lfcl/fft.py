@@ -35,8 +35,8 @@ from .programs import (
     RADICES,
     TILE,
     complex_dtype,
-    composite_twiddle_defines,
     get_kernel,
+    radix_defines,
     real_dtype,
     stockham_kernel,
     stockham_kernels,
@@ -66,7 +66,7 @@ def factorize(n: int, max_radix: int | None = None) -> list[int]:
     if n == 1:
         return [1]
     if max_radix:
-        return _fewest_passes(n, max_radix)
+        return list(_fewest_passes(n, max_radix))
     m, twos = n, 0
     while m % 2 == 0:
         m //= 2
@@ -89,7 +89,7 @@ def factorize(n: int, max_radix: int | None = None) -> list[int]:
 
 
 @functools.lru_cache(maxsize=256)
-def _fewest_passes(n: int, max_radix: int) -> list[int]:
+def _fewest_passes(n: int, max_radix: int) -> tuple[int, ...]:
     allowed = [r for r in RADICES if 1 < r <= max_radix]
 
     @functools.cache
@@ -108,7 +108,7 @@ def _fewest_passes(n: int, max_radix: int) -> list[int]:
     result = best(n)
     if result is None:
         raise ValueError(f"FFT length {n} is not of the form 2^a 3^b 5^c")
-    return list(result[2])
+    return result[2]
 
 
 #: CPUs plan the fewest Stockham passes of radix up to 16 (generated 16, 10, 6, ... butterflies):
@@ -118,6 +118,7 @@ def _fewest_passes(n: int, max_radix: int) -> list[int]:
 CPU_MAX_RADIX = 16
 
 
+@functools.lru_cache(maxsize=1024)  # called per pass and launch on the solver's hot path
 def _local_columns(c: int, limit: int = 256) -> int | None:
     """Largest divisor of c not above limit (work-group width along the contiguous axis).
 
@@ -248,7 +249,7 @@ class FusedAxisFFT:
         key = (inverse, lmode, smode, transpose_out)
         if key not in self._kernels:
             defines = self._defines + (f"LM={lmode}", f"SM={smode}", f"TRANSPOSE_OUT={int(transpose_out)}")
-            prefix = "".join(composite_twiddle_defines(r) for r in set(self.stockham.radices))
+            prefix = "".join(radix_defines(r) for r in set(self.stockham.radices))
             self._kernels[key] = get_kernel(self.context, "fft_fused.cl", self.real,
                                             "fused_inv" if inverse else "fused_fwd", defines,
                                             prefix + f"#define STAGES(S) {self._stages}\n")

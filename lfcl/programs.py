@@ -3,8 +3,8 @@ built once per context (:func:`lfcl.cache.context_cached`), and only when a plan
 
 Every constant shared between the host and the kernels is defined here and passed as a
 define: the transpose tiles (``TILE``, ``BLOCK``), the reduction work-group (``WG``) and the
-twiddles of the composite radix-12 / radix-15 butterflies (generated in float64 by
-:func:`composite_twiddle_defines`).  A Stockham pass is its own small program per (radix,
+twiddles of the composite radix-12 / radix-15 butterflies and the generated larger ones
+(in float64, :func:`radix_defines`).  A Stockham pass is its own small program per (radix,
 direction, load mode, store mode): a cold build of the old all-variants ``fft.cl`` compiled
 151 kernels per precision (11.4 s on a cold PoCL cache) where a plan uses a handful.
 
@@ -23,7 +23,7 @@ from .cache import context_cached
 __all__ = [
     "TILE", "BLOCK", "REDUCTION_WG", "kernel_source", "get_program", "get_kernel", "stockham_kernel",
     "stockham_kernels",
-    "composite_twiddle_defines", "real_dtype", "complex_dtype", "LOAD_MODES", "STORE_MODES",
+    "radix_defines", "real_dtype", "complex_dtype", "LOAD_MODES", "STORE_MODES",
 ]
 
 TILE = 16  # side of the local-memory transpose tile (GPUs)
@@ -65,7 +65,7 @@ def _expand(name: str, seen: set) -> str:
     return "\n".join(lines)
 
 
-def composite_twiddle_defines(radix: int) -> str:
+def radix_defines(radix: int) -> str:
     """What a radix's butterfly needs before the kernel source: for the hand-written composite
     radix-12 and radix-15 butterflies (R = 3 x R/3), ``#define TW<R>_<e>_RE / _IM`` = cos /
     sin(2 pi e / R) for the exponents e = k1 n2 (k1 = 1 .. R/3 - 1, n2 = 1, 2) in float64 with
@@ -132,7 +132,7 @@ def _stockham_kernels(context, real: str, variants: tuple) -> dict:
     for radix, inverse, load, store in variants:
         _check_variant(radix, load, store)
         entries.append((f"{radix}_{'inv' if inverse else 'fwd'}_{load}_{store}", radix, inverse, load, store))
-    prefix = "".join(composite_twiddle_defines(r) for r in sorted({v[0] for v in variants}))
+    prefix = "".join(radix_defines(r) for r in sorted({v[0] for v in variants}))
     prefix += "#define VARIANTS " + " ".join(f"V({r}, {'inv' if i else 'fwd'}, {lm}, {sm})"
                                              for _, r, i, lm, sm in entries) + "\n"
     program = get_program(context, "fft.cl", real, (), prefix)
@@ -143,4 +143,4 @@ def stockham_kernel(context, dtype, radix: int, inverse: bool, load: str = "PLAI
     """The Stockham pass of one radix, direction and fusion pair (``kernels/fft.cl``), alone."""
     _check_variant(radix, load, store)
     defines = (f"RADIX={radix}", f"SIGN={1 if inverse else -1}", f"LM={load}", f"SM={store}")
-    return get_kernel(context, "fft.cl", dtype, "stockham", defines, composite_twiddle_defines(radix))
+    return get_kernel(context, "fft.cl", dtype, "stockham", defines, radix_defines(radix))
