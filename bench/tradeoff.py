@@ -41,6 +41,7 @@ from lfcl.baselines import blend, dibr  # noqa: E402
 from lfcl.disparity import disparity_maps, estimate_disparity, propagate_disparity  # noqa: E402
 from lfcl.guide import GuideOptions  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder, read_image  # noqa: E402
+from lfcl.lenslet import add_shared_detail  # noqa: E402
 from lfcl.synthetic import make_scene  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
@@ -48,6 +49,7 @@ DEFAULT_SWEEP_CASES = "hci_backgammon_row4:2,hci_backgammon_row4:4,lytro_2067_ro
 ALL_CASES = ("synthetic:2,synthetic:4,lytro_2067_row05:2,lytro_2067_row05:4,hci_backgammon_row4:2,"
              "stanford_amethyst_row00:2,hci_backgammon_row4:4,hci_tower_row4:2,stanford_amethyst_row00:4,"
              "hci_tower_row4:4,stanford_amethyst_row00:8")  # cheapest first: partial runs still cover many
+LENSLET_SCENES = {"lytro_2067_row05"}  # decoded from a lenslet camera: the "lenslet" points and baseline run here
 PRESET_POINTS = ["today balanced", "fast", "balanced", "best", "balanced GT maps"]
 
 # the guided solve (lfcl.guide): DIBR render as start and soft data, Lanczos-6 shears; the
@@ -68,6 +70,10 @@ POINTS = {
     "balanced scene frame": dict(quality="balanced", maps="estimated", frame_fit="scene"),
     "best band frames": dict(quality="best", maps="estimated", frame_fit="band"),
     "best scene frame": dict(quality="best", maps="estimated", frame_fit="scene"),
+    # views from a lenslet camera (lfcl.lenslet, opt-in): only on LENSLET_SCENES
+    "fast lenslet": dict(quality="fast", maps="estimated", lenslet=True),
+    "balanced lenslet": dict(quality="balanced", maps="estimated", lenslet=True),
+    "best lenslet": dict(quality="best", maps="estimated", lenslet=True),
     "balanced unguided": dict(quality="balanced", guide="none"),
     "guided 5": dict(_GUIDE, iterations=5),
     "guided 10": dict(_GUIDE, iterations=10),
@@ -162,6 +168,19 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
         out.append({"case": case, "point": f"DIBR ({kind} disparity)", "seconds": round(time.perf_counter() - t0, 3),
                     **s, "device": "host"})
         print(f"  {'DIBR (' + kind + ')':<26} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB", flush=True)
+        if scene in LENSLET_SCENES:  # the same render with the detail neighbouring views share put back
+            t0 = time.perf_counter()
+            render = dibr(inputs.astype(np.float32), rate, m)  # unrounded: rounding twice costs 0.1-0.2 dB
+            detailed = add_shared_detail(render.transpose(1, 3, 0, 2),
+                                         inputs.astype(np.float32).transpose(1, 3, 0, 2), rate).transpose(2, 0, 3, 1)
+            if truth.dtype.kind in "ui":
+                info = np.iinfo(truth.dtype)
+                detailed = np.clip(np.rint(detailed), info.min, info.max)
+            views = detailed.astype(truth.dtype)
+            s = score(views, truth, rate)
+            out.append({"case": case, "point": f"DIBR lenslet ({kind} disparity)",
+                        "seconds": round(time.perf_counter() - t0, 3), **s, "device": "host"})
+            print(f"  {'DIBR lenslet (' + kind + ')':<26} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB", flush=True)
     lfcl.reconstruct(inputs, rate, disparity=disparity, backend=backend, iterations=1)  # warm caches
     epi = None
     for name in names:
@@ -171,6 +190,8 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
             which = opts.pop("maps")
             if which not in maps:
                 continue  # no ground truth for this scene
+        if isinstance(opts, dict) and opts.get("lenslet") and scene not in LENSLET_SCENES:
+            continue
             opts["disparity_maps"] = maps[which]
         if opts == "scales+1":
             plan = lfcl.reconstruct_with_info(inputs[:, :1], rate, disparity=disparity, iterations=1).plan
@@ -196,8 +217,11 @@ COLOURS = {"linear blending": "C3", "DIBR (estimated disparity)": "C1", "DIBR (g
 def summary_table(rows_out: list[dict]) -> list[str]:
     """One line per case: baselines (PSNR mean / min) and presets (PSNR mean / min, seconds)."""
     base_cols = ["linear blending", "DIBR (estimated disparity)", "DIBR (ground truth disparity)"]
+    if any(r["point"].startswith("DIBR lenslet") for r in rows_out):
+        base_cols.append("DIBR lenslet (estimated disparity)")
     preset_cols = list(dict.fromkeys(r["point"] for r in rows_out if r["device"] != "host"))
-    head = ["case", "blend", "DIBR est.", "DIBR GT"] + [f"{p} (dB, s)" for p in preset_cols] + ["best/fast time"]
+    head = (["case", "blend", "DIBR est.", "DIBR GT"] + (["DIBR lenslet"] if len(base_cols) > 3 else [])
+            + [f"{p} (dB, s)" for p in preset_cols] + ["best/fast time"])
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for case in dict.fromkeys(r["case"] for r in rows_out):
         pts = {r["point"]: r for r in rows_out if r["case"] == case}

@@ -176,7 +176,7 @@ def build_row_pass(plan: EPIPlan, settings: Options, *, channels: int, guided: b
         spectra = plan_spectra(plan, settings.frame, settings.frame_density, settings.dual)
     return RowPass(plan, spectra, solver, channels=channels, guide=settings.guide_options if guided else None,
                    luma_only=settings.luma_only, chroma_solver=chroma_solver,
-                   data_range=data_range if data_range is not None else 1.0, sigma=sigma)
+                   data_range=data_range if data_range is not None else 1.0, sigma=sigma, lenslet=settings.lenslet)
 
 
 def check_luma_only(settings: Options, channels: int) -> None:
@@ -325,7 +325,8 @@ def reconstruct(
     :mod:`lfcl.guide`) or "none" (the published, unguided solve); iterations, method
     ("dore" | "iht"), precision, lambda_max, lambda_min, schedule, tolerance, init, shear,
     fft_size, scales, dense_step, min_height, rows_per_block, memory_budget, dual, frame,
-    frame_density, luma_only, guide_options.
+    frame_density, luma_only, lenslet (views from a lenslet camera such as a Lytro: restore the
+    fine detail neighbouring views share, :mod:`lfcl.lenslet`), guide_options.
 
     Returns the (n - 1) * rate + 1 views in the input's dtype and layout; captured views unchanged.
     """

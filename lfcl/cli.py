@@ -114,6 +114,9 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--precision", choices=list(PRECISIONS), default="float32")
     g.add_argument("--luma-only", action="store_true",
                    help="RGB: full iterations on luma only, a fifth on chroma (about half the solver time)")
+    g.add_argument("--lenslet", action="store_true",
+                   help="views decoded from a lenslet (plenoptic) camera, e.g. a Lytro: put back the fine detail "
+                        "that neighbouring views share at the same pixel (README 'Lenslet cameras')")
     g.add_argument("--lambda-max", type=_positive_float, help="first threshold level (default: the preset's)")
     g.add_argument("--lambda-min", type=_positive_float, default=0.02, help="last threshold level (default 0.02)")
     g.add_argument("--schedule", choices=list(SCHEDULES), default="linear")
@@ -284,7 +287,8 @@ def solver_settings(args) -> dict:
     return dict(quality=args.quality, guide=args.guide, method=args.method, iterations=args.iterations,
                 precision=args.precision, lambda_max=args.lambda_max, lambda_min=args.lambda_min,
                 schedule=args.schedule, tolerance=args.tolerance, init=args.init, shear=args.shear, frame=args.frame,
-                frame_fit=args.frame_fit, fft_size=args.fft_size, scales=args.scales, luma_only=args.luma_only)
+                frame_fit=args.frame_fit, fft_size=args.fft_size, scales=args.scales, luma_only=args.luma_only,
+                lenslet=args.lenslet)
 
 
 def _frame_line(result, source: str) -> str:

@@ -75,6 +75,7 @@ class Options:
     frame_density: float = 2.0  # tight frame: directions per px of disparity at the finest scale
     frame_fit: str | None = None  # "band": each band of rows the smallest frame its maps need (guided); None: preset
     luma_only: bool = False
+    lenslet: bool = False  # views from a lenslet camera: restore the detail neighbouring views share (lfcl.lenslet)
     guide: str | None = None  # "dibr": disparity-guided solve; None / "none": plain; preset decides if None
     guide_options: GuideOptions = field(default_factory=GuideOptions)
 
@@ -106,6 +107,9 @@ class Options:
         _number("rows_per_block", self.rows_per_block, minimum=1, integer=True, optional=True)
         _number("memory_budget", self.memory_budget, above=0)
         _number("frame_density", self.frame_density, above=0)
+        for name in ("luma_only", "lenslet"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if not isinstance(self.guide_options, GuideOptions):
             raise ValueError("guide_options must be a lfcl.guide.GuideOptions, "
                              f"got {type(self.guide_options).__name__}")

@@ -21,6 +21,7 @@ import numpy as np
 
 from .epi import EPIPlan, sample_rows
 from .guide import GuideOptions, render_dense
+from .lenslet import add_shared_detail
 from .shearlets import FrameSpectra
 
 __all__ = ["RowPass", "Block", "run_blocks", "to_float", "from_float", "RGB_TO_YCC", "YCC_TO_RGB"]
@@ -66,12 +67,14 @@ class RowPass:
 
     ``solver`` has ``solve(data, spectra, guide) -> solved``; ``chroma_solver`` (luma-only
     mode) solves the Cb / Cr EPIs.  ``data_range`` (per channel) scales the guide's photo-consistency.
+    ``lenslet``: the views come from a lenslet camera; the finished views get back the fine detail
+    that neighbouring views share (:mod:`lfcl.lenslet`).
     """
 
     def __init__(self, plan: EPIPlan, spectra: FrameSpectra | list[FrameSpectra], solver, *, channels: int,
                  guide: GuideOptions | None,
                  luma_only: bool = False, chroma_solver=None, data_range: float | np.ndarray = 1.0,
-                 sigma: float | None = None):
+                 sigma: float | None = None, lenslet: bool = False):
         self.plan = plan
         self.spectra = spectra
         self.solver = solver
@@ -79,6 +82,7 @@ class RowPass:
         self.channels = channels
         self.guide = guide
         self.luma_only = luma_only
+        self.lenslet = lenslet
         self.data_range = data_range
         self.sigma = sigma  # the guide's photo-consistency scale for every band (guide.consistency_sigma)
         self.pre = plan.pre_shear_positions()
@@ -138,6 +142,8 @@ class RowPass:
             values = values.transpose(1, 3, 0, 2).reshape(result.shape)
             keep = np.repeat(conf.transpose(1, 0, 2)[:, None], c, axis=1).reshape(result.shape) * self.guide.keep
             result = keep * values + (1 - keep) * result
+        if self.lenslet:
+            result = add_shared_detail(result, block.rows, plan.rate)
         np.clip(result, block.lo, block.hi, out=result)
         result[:, :: plan.rate] = block.rows
         result = result.reshape(b, c, plan.output_views, plan.width).transpose(2, 0, 3, 1)
