@@ -3,11 +3,14 @@ against bilinear blending and DIBR in the grid, from every 2nd view (5 x 5 -> 9 
 every 4th (3 x 3 -> 9 x 9).
 
 A central window of the views (``--window``, default 96 x 96 px) keeps a run within the hour
-on 2 cores; every method sees the same window.  The disparity range is parameters.cfg's
-(times the step between input views), both ways.  Reported per configuration and method:
+on 2 cores; every method sees the same window.  ``--context N`` gives every method N px more
+on each side (as a whole-image run has) and scores only the central window: without it, at
++-7 px and 4 input gaps content enters each EPI from outside the window over a quarter of
+its width.  The disparity range is parameters.cfg's (times the step between input views),
+both ways.  Reported per configuration and method:
 mean and min PSNR of the synthesised views (RGB, peak 255), seconds.
 
-    python bench/grid.py [--window 96] [--every 2,4] [--orders rows,columns,mean] [--quality balanced]
+    python bench/grid.py [--window 96] [--context 0] [--every 2,4] [--orders rows,columns,mean] [--quality balanced]
 
 Output: bench/out/grid.json and bench/out/grid.md.
 """
@@ -50,6 +53,7 @@ def report(results: list, s: dict, step: int, name: str, seconds: float) -> None
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--window", type=int, default=96)
+    ap.add_argument("--context", type=int, default=0, help="px around the window every method also gets (not scored)")
     ap.add_argument("--every", default="2,4")
     ap.add_argument("--orders", default="rows,columns,mean")
     ap.add_argument("--quality", default="balanced")
@@ -59,12 +63,17 @@ def main(argv=None) -> int:
         return 1
     full = read_grid(DATA).loaded()
     h, w = full.shape[2:4]
-    y0, x0 = h // 2 - args.window // 2, w // 2 - args.window // 2
-    truth = full[:, :, y0 : y0 + args.window, x0 : x0 + args.window]
+    c = args.context
+    y0, x0 = h // 2 - args.window // 2 - c, w // 2 - args.window // 2 - c
+    if y0 < 0 or x0 < 0:
+        print(f"--window {args.window} --context {c} is larger than the {h} x {w} views", file=sys.stderr)
+        return 1
+    seen = full[:, :, y0 : y0 + args.window + 2 * c, x0 : x0 + args.window + 2 * c]  # what every method gets
+    truth = seen[:, :, c : c + args.window, c : c + args.window]  # what is scored
     cfg = hci_disparity_range(DATA)
     results = []
     for step in map(int, args.every.split(",")):
-        inputs = truth[::step, ::step]
+        inputs = seen[::step, ::step]
         rng = (cfg[0] * step, cfg[1] * step)
         search = int(np.ceil(max(map(abs, rng)))) + 2
         print(f"every {step}: {inputs.shape[0]}x{inputs.shape[1]} -> 9x9, disparity {rng[0]:+.1f}..{rng[1]:+.1f}",
@@ -82,15 +91,16 @@ def main(argv=None) -> int:
         done: dict[str, tuple[np.ndarray, float]] = {}
         for name, fn in rows:
             t0 = time.perf_counter()
-            out = fn()
+            out = fn()[:, :, c : c + args.window, c : c + args.window]
             seconds = time.perf_counter() - t0
             done[name] = (out, seconds)
             report(results, score(out, truth, step), step, name, seconds)
         if "mean" in orders and {"rows", "columns"} <= set(orders):
             (a, ta), (b, tb) = done[f"lfcl {args.quality}, rows first"], done[f"lfcl {args.quality}, columns first"]
-            out = mean_of_orders(a, b, inputs, (step, step))
+            out = mean_of_orders(a, b, inputs[:, :, c : c + args.window, c : c + args.window], (step, step))
             report(results, score(out, truth, step), step, f"lfcl {args.quality}, mean of both", ta + tb)
-    lines = [f"HCI Tower 4-D, central {args.window} x {args.window} window, PSNR mean / min of the synthesised views:",
+    lines = [f"HCI Tower 4-D, central {args.window} x {args.window} window ({c} px context each side), "
+             "PSNR mean / min of the synthesised views:",
              "", "| case | method | PSNR mean / min (dB) | seconds |", "|---|---|---|---|"]
     lines += [f"| {r['case']} | {r['method']} | {r['psnr_mean']:.2f} / {r['psnr_min']:.2f} | {r['seconds']} |"
               for r in results]

@@ -190,9 +190,9 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
             which = opts.pop("maps")
             if which not in maps:
                 continue  # no ground truth for this scene
+            opts["disparity_maps"] = maps[which]
         if isinstance(opts, dict) and opts.get("lenslet") and scene not in LENSLET_SCENES:
             continue
-            opts["disparity_maps"] = maps[which]
         if opts == "scales+1":
             plan = lfcl.reconstruct_with_info(inputs[:, :1], rate, disparity=disparity, iterations=1).plan
             opts = dict(scales=min(6, plan.scales + 1), iterations=30)
