@@ -68,6 +68,7 @@ POINTS = {
     "balanced band frames": dict(quality="balanced", maps="estimated", frame_fit="band"),
     # balanced before its frames were fitted per band (2026-12): one frame for the scene's range
     "balanced scene frame": dict(quality="balanced", maps="estimated", frame_fit="scene"),
+    "fast band frames": dict(quality="fast", maps="estimated", frame_fit="band"),
     "best band frames": dict(quality="best", maps="estimated", frame_fit="band"),
     "best scene frame": dict(quality="best", maps="estimated", frame_fit="scene"),
     # views from a lenslet camera (lfcl.lenslet, opt-in): only on LENSLET_SCENES

@@ -132,7 +132,7 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--frame-fit", choices=list(FRAME_FITS), default=None,
                    help="scene: one frame for the whole disparity range; band: each band of rows the smallest "
                         "frame its own disparity maps need (guided solve); default: the preset's (band for "
-                        "balanced and best, scene for fast)")
+                        "the guided presets, scene for the unguided solve)")
     g.add_argument("--fft-size", choices=list(FFT_SIZES), default="smooth", help="EPI padding: 2^a3^b5^c or 2^a")
     g.add_argument("--scales", type=_positive_int, help="frame scales J (default: the smallest the disparity needs)")
     g.add_argument("--backend", choices=list(BACKENDS),

@@ -66,10 +66,10 @@ def preset_iterations(quality: str, method: str, scales: int, guided: bool = Fal
 def preset(quality: str, method: str, scales: int, guided: bool) -> Preset:
     """The preset's iterations, first threshold level, shear interpolation, frame ("best"
     guided: the mean of the solves with the authors' frame and lfcl's tight frame) and frame
-    fit ("balanced" and "best" guided: each band of rows the smallest frame its own maps need,
-    measured against the scene's frame on the 11 cases of bench/tradeoff.py, README; "fast"
-    was not measured with it and keeps the scene's)."""
+    fit (every guided preset: each band of rows the smallest frame its own maps need, measured
+    against the scene's frame on the 11 cases of bench/tradeoff.py, README: for "fast" on the
+    five cases where a band saves a scale -0.07 .. +1.78 dB and 4-20x faster)."""
     frame = "ensemble" if guided and quality == "best" else "authors"
-    fit = "band" if guided and quality in ("balanced", "best") else "scene"
+    fit = "band" if guided else "scene"  # the unguided solve has no maps per band
     return Preset(preset_iterations(quality, method, scales, guided), 0.5 if guided else 2.0,
                   "lanczos6", guided, frame, fit)

@@ -75,10 +75,10 @@ def test_cli_quality_flag_reaches_the_manifest(tmp_path, inputs):
     assert manifest["parameters"]["iterations"] == preset_iterations("fast", "dore", manifest["frame"]["scales"], True)
 
 
-def test_guided_balanced_and_best_fit_frames_per_band():
+def test_guided_presets_fit_frames_per_band():
     from lfcl.presets import preset
 
     assert preset("balanced", "dore", 4, guided=True).frame_fit == "band"
     assert preset("best", "dore", 4, guided=True).frame_fit == "band"
-    assert preset("fast", "dore", 4, guided=True).frame_fit == "scene"
+    assert preset("fast", "dore", 4, guided=True).frame_fit == "band"
     assert preset("balanced", "dore", 4, guided=False).frame_fit == "scene"  # band frames need the maps
