@@ -9,6 +9,7 @@ import lfcl
 from lfcl.baselines import blend, dibr
 from lfcl.cli import main
 from lfcl.disparity import disparity_maps
+from lfcl.grid import reconstruct_grid
 from lfcl.io import read_folder, write_image
 from lfcl.lenslet import DETAIL_WEIGHT, add_shared_detail, smooth_x
 from lfcl.metrics import psnr
@@ -117,3 +118,17 @@ def test_lenslet_is_a_flag_of_the_options_and_the_cli(tmp_path, capsys):
     capsys.readouterr()
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["parameters"]["lenslet"] is True
+
+
+def test_a_grid_takes_the_shared_detail_in_both_passes():
+    """A lenslet camera's views are a grid: both the row and the column pass put the detail
+    back (each along its own parallax axis); the captured views stay exact."""
+    scene = make_scene(height=24, width=40, disparities=(0.0, 1.0), seed=4)
+    truth = scene.grid(np.arange(5) / 2, np.arange(5) / 2).astype(np.float32)  # 3 x 3 inputs at rate 2
+    inputs = truth[::2, ::2]
+    opts = dict(disparity=(0, 1), disparity_v=(0, 1), backend="numpy", quality="fast")
+    plain = reconstruct_grid(inputs, 2, **opts)
+    lens = reconstruct_grid(inputs, 2, lenslet=True, **opts)
+    np.testing.assert_array_equal(lens[::2, ::2], inputs)
+    changed = np.abs(lens - plain).max(axis=(2, 3, 4)) > 1e-6
+    assert changed[0, 1] and changed[1, 0] and changed[1, 1]  # a row-pass, a column-pass and a centre view
