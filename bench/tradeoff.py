@@ -37,6 +37,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 from quality import score  # noqa: E402
 
 import lfcl  # noqa: E402
+from lfcl.api import guide_maps  # noqa: E402
 from lfcl.baselines import blend, dibr  # noqa: E402
 from lfcl.disparity import disparity_maps, estimate_disparity, propagate_disparity  # noqa: E402
 from lfcl.guide import GuideOptions  # noqa: E402
@@ -65,6 +66,8 @@ POINTS = {
     "balanced": dict(quality="balanced", maps="estimated"),
     "best": dict(quality="best", maps="estimated"),
     "balanced GT maps": dict(quality="balanced", maps="ground truth"),
+    # the maps lfcl estimates itself from the band's inputs (what a run without maps uses), and DIBR with them
+    "balanced in-band maps": dict(quality="balanced", maps="in-band estimated"),
     "balanced band frames": dict(quality="balanced", maps="estimated", frame_fit="band"),
     # balanced before its frames were fitted per band (2026-12): one frame for the scene's range
     "balanced scene frame": dict(quality="balanced", maps="estimated", frame_fit="scene"),
@@ -159,6 +162,8 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
     truth, disparity, maps = load_case(scene, rate, rows)
     inputs = truth[::rate]
     out = []
+    if any(isinstance(POINTS[n], dict) and POINTS[n].get("maps") == "in-band estimated" for n in names):
+        maps = dict(maps, **{"in-band estimated": guide_maps(inputs, disparity)})
     base = score(blend(inputs, rate), truth, rate)
     out.append({"case": case, "point": "linear blending", "seconds": 0.0, **base, "device": "host"})
     print(f"{case}: disparity {disparity[0]:+.2f}..{disparity[1]:+.2f}; blend {base['psnr_mean']:.2f} dB", flush=True)

@@ -29,7 +29,7 @@ from .shearlets import FrameSpectra, frame_spectra
 from .solvers import make_solver
 
 __all__ = ["reconstruct", "reconstruct_with_info", "Reconstruction", "prepare_views", "plan_spectra", "solver_options",
-           "build_row_pass"]
+           "build_row_pass", "guide_maps"]
 
 DisparityArg = Union[None, float, Sequence[float]]
 
@@ -207,6 +207,15 @@ def _disparity_maps(arr: np.ndarray, drange: tuple[float, float], given: Any, re
     span = floats.max(axis=(0, 1, 2)) - lo
     return disparity_maps((floats - lo) / np.where(span > 0, span, 1.0), max_disparity=search,
                           refine=refine).astype(np.float32)
+
+
+def guide_maps(views: Any, disparity: tuple[float, float], refine: bool = False,
+               channel_axis: int | None = -1) -> np.ndarray:
+    """The per-view disparity maps (n, H, W) the guided solve estimates when none are given
+    (px between consecutive inputs; ``disparity`` bounds the search), e.g. to render DIBR
+    from the same maps lfcl uses."""
+    arr = prepare_views(views, channel_axis)
+    return _disparity_maps(arr, (float(disparity[0]), float(disparity[1])), None, refine)
 
 
 def reconstruct_with_info(

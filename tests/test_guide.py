@@ -103,3 +103,13 @@ def test_disparity_maps_of_the_wrong_shape_are_refused():
         lfcl.reconstruct(truth[::4], 4, disparity=(0, 3), disparity_maps=maps[:, :4], backend="numpy")
     with pytest.raises(ValueError, match="guide must be"):
         lfcl.reconstruct(truth[::4], 4, disparity=(0, 3), guide="magic", backend="numpy")
+
+
+def test_guide_maps_are_the_maps_a_run_without_maps_estimates():
+    _, truth, _ = _scene()
+    inputs = truth[::4]
+    maps = lfcl.api.guide_maps(inputs, (0, 3))
+    assert maps.shape == inputs.shape[:3] and maps.dtype == np.float32
+    given = lfcl.reconstruct(inputs, 4, disparity=(0, 3), backend="numpy", quality="fast", disparity_maps=maps)
+    own = lfcl.reconstruct(inputs, 4, disparity=(0, 3), backend="numpy", quality="fast")
+    np.testing.assert_array_equal(given, own)
