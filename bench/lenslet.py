@@ -35,7 +35,7 @@ import lfcl  # noqa: E402
 from lfcl.baselines import blend, dibr, warp_pair  # noqa: E402
 from lfcl.disparity import disparity_maps, estimate_disparity  # noqa: E402
 from lfcl.io import read_folder  # noqa: E402
-from lfcl.lenslet import DETAIL_SIGMA, add_shared_detail, smooth_x  # noqa: E402
+from lfcl.lenslet import DETAIL_SIGMA, add_shared_detail_to_views, smooth_x  # noqa: E402
 
 LYTRO = "lytro_2067_row05"
 BANDS = (40, 120, 175, 250, 320)  # first rows of 32-row bands; 175 is the central band of bench/tradeoff.py
@@ -91,13 +91,12 @@ def part_bands(rates: list[int], bands: tuple[int, ...] = BANDS, rows: int = 32)
             a, b = max(0, y0 - 24), min(full.shape[1], y0 + rows + 24)  # the matcher's context, as tradeoff.py
             maps = disparity_maps(used[::rate, a:b], max_disparity=search)[:, y0 - a : y0 - a + rows]
             inputs = truth[::rate]
-            render = dibr(inputs.astype(np.float32), rate, maps)
-            detailed = add_shared_detail(render.transpose(1, 3, 0, 2), inputs.astype(np.float32).transpose(1, 3, 0, 2),
-                                         rate).transpose(2, 0, 3, 1)
+            render = dibr(inputs.astype(np.float32), rate, maps)  # unrounded: rounding twice costs 0.1-0.2 dB
+            detailed = add_shared_detail_to_views(render, inputs, rate, truth.dtype)
             row = {"rate": rate, "y0": y0, "rows": rows,
                    "blend": score(blend(inputs, rate), truth, rate)["psnr_mean"],
                    "dibr": score(dibr(inputs, rate, maps), truth, rate)["psnr_mean"],
-                   "dibr_lenslet": score(np.clip(np.rint(detailed), 0, 255).astype(np.uint8), truth, rate)["psnr_mean"]}
+                   "dibr_lenslet": score(detailed, truth, rate)["psnr_mean"]}
             for lenslet in (False, True):
                 t0 = time.perf_counter()
                 views = lfcl.reconstruct(inputs, rate, disparity=disparity, disparity_maps=maps, lenslet=lenslet)

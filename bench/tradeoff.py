@@ -42,7 +42,7 @@ from lfcl.baselines import blend, dibr  # noqa: E402
 from lfcl.disparity import disparity_maps, estimate_disparity, propagate_disparity  # noqa: E402
 from lfcl.guide import GuideOptions  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder, read_image  # noqa: E402
-from lfcl.lenslet import add_shared_detail  # noqa: E402
+from lfcl.lenslet import add_shared_detail_to_views  # noqa: E402
 from lfcl.synthetic import make_scene  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
@@ -177,12 +177,7 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
         if scene in LENSLET_SCENES:  # the same render with the detail neighbouring views share put back
             t0 = time.perf_counter()
             render = dibr(inputs.astype(np.float32), rate, m)  # unrounded: rounding twice costs 0.1-0.2 dB
-            detailed = add_shared_detail(render.transpose(1, 3, 0, 2),
-                                         inputs.astype(np.float32).transpose(1, 3, 0, 2), rate).transpose(2, 0, 3, 1)
-            if truth.dtype.kind in "ui":
-                info = np.iinfo(truth.dtype)
-                detailed = np.clip(np.rint(detailed), info.min, info.max)
-            views = detailed.astype(truth.dtype)
+            views = add_shared_detail_to_views(render, inputs, rate, truth.dtype)
             s = score(views, truth, rate)
             out.append({"case": case, "point": f"DIBR lenslet ({kind} disparity)",
                         "seconds": round(time.perf_counter() - t0, 3), **s, "device": "host"})
@@ -222,12 +217,13 @@ COLOURS = {"linear blending": "C3", "DIBR (estimated disparity)": "C1", "DIBR (g
 
 def summary_table(rows_out: list[dict]) -> list[str]:
     """One line per case: baselines (PSNR mean / min) and presets (PSNR mean / min, seconds)."""
-    base_cols = ["linear blending", "DIBR (estimated disparity)", "DIBR (ground truth disparity)"]
+    base = {"linear blending": "blend", "DIBR (estimated disparity)": "DIBR est.",
+            "DIBR (ground truth disparity)": "DIBR GT"}
     if any(r["point"].startswith("DIBR lenslet") for r in rows_out):
-        base_cols.append("DIBR lenslet (estimated disparity)")
+        base["DIBR lenslet (estimated disparity)"] = "DIBR lenslet"
+    base_cols = list(base)
     preset_cols = list(dict.fromkeys(r["point"] for r in rows_out if r["device"] != "host"))
-    head = (["case", "blend", "DIBR est.", "DIBR GT"] + (["DIBR lenslet"] if len(base_cols) > 3 else [])
-            + [f"{p} (dB, s)" for p in preset_cols] + ["best/fast time"])
+    head = ["case"] + list(base.values()) + [f"{p} (dB, s)" for p in preset_cols] + ["best/fast time"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for case in dict.fromkeys(r["case"] for r in rows_out):
         pts = {r["point"]: r for r in rows_out if r["case"] == case}

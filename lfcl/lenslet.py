@@ -22,7 +22,7 @@ captured views were left out between inputs).
 
 from __future__ import annotations
 
-__all__ = ["DETAIL_SIGMA", "DETAIL_WEIGHT", "smooth_x", "add_shared_detail"]
+__all__ = ["DETAIL_SIGMA", "DETAIL_WEIGHT", "smooth_x", "add_shared_detail", "add_shared_detail_to_views"]
 
 import numpy as np
 
@@ -75,4 +75,18 @@ def add_shared_detail(views: np.ndarray, inputs: np.ndarray, rate: int, sigma: f
         shared = detail_in[..., sources, :].mean(axis=-2)
         own = out[..., v, :] - smooth_x(out[..., v, :], sigma)
         out[..., v, :] += weights[len(sources)] * (shared - own)
+    return out
+
+
+def add_shared_detail_to_views(views: np.ndarray, inputs: np.ndarray, rate: int, dtype=None) -> np.ndarray:
+    """:func:`add_shared_detail` for whole views: views ((n - 1) rate + 1, H, W[, C]) (e.g. a
+    DIBR render, unrounded) and inputs (n, H, W[, C]); returned float32, or rounded and clipped
+    to an integer ``dtype``."""
+    axes = (0, 2)  # the views' axis and x go last, as add_shared_detail takes them
+    out = add_shared_detail(np.moveaxis(np.asarray(views, np.float32), axes, (-2, -1)),
+                            np.moveaxis(np.asarray(inputs, np.float32), axes, (-2, -1)), rate)
+    out = np.moveaxis(out, (-2, -1), axes)
+    if dtype is not None and np.dtype(dtype).kind in "ui":
+        info = np.iinfo(dtype)
+        return np.clip(np.rint(out), info.min, info.max).astype(dtype)
     return out

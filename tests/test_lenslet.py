@@ -11,7 +11,7 @@ from lfcl.cli import main
 from lfcl.disparity import disparity_maps
 from lfcl.grid import reconstruct_grid
 from lfcl.io import read_folder, write_image
-from lfcl.lenslet import DETAIL_WEIGHT, add_shared_detail, smooth_x
+from lfcl.lenslet import DETAIL_WEIGHT, add_shared_detail, add_shared_detail_to_views, smooth_x
 from lfcl.metrics import psnr
 from lfcl.options import Options
 from lfcl.synthetic import make_scene
@@ -70,6 +70,12 @@ def test_views_next_to_an_input_take_its_detail_the_others_do_not_change():
     np.testing.assert_array_equal(add_shared_detail(inputs, inputs, 1), inputs)
     with pytest.raises(ValueError, match="rows"):
         add_shared_detail(views[:, :4], inputs, rate)
+    # whole views (m, H, W, C): the same step along each row of each channel
+    whole = np.moveaxis(np.stack([views, views[::-1]], axis=-1), 0, 1)  # (m, 2, W, C) with H = 2 rows
+    whole_in = np.moveaxis(np.stack([inputs, inputs[::-1]], axis=-1), 0, 1)
+    expected = np.moveaxis(np.stack([out, add_shared_detail(views[::-1], inputs[::-1], rate)], axis=-1), 0, 1)
+    np.testing.assert_allclose(add_shared_detail_to_views(whole, whole_in, rate), expected, atol=1e-6)
+    assert add_shared_detail_to_views(whole * 255, whole_in * 255, rate, np.uint8).dtype == np.uint8
 
 
 def test_shared_detail_lifts_dibr_and_the_reconstruction_only_where_views_share_it():
@@ -79,7 +85,7 @@ def test_shared_detail_lifts_dibr_and_the_reconstruction_only_where_views_share_
         truth, maps = _noisy_row(shared_noise, rate=rate)
         inputs = truth[::rate]
         render = dibr(inputs, rate, maps)
-        detailed = add_shared_detail(render.transpose(1, 0, 2), inputs.transpose(1, 0, 2), rate).transpose(1, 0, 2)
+        detailed = add_shared_detail_to_views(render, inputs, rate)
         opts = dict(disparity=(2, 4), disparity_maps=maps, backend="numpy")
         plain = lfcl.reconstruct(inputs, rate, **opts)
         lens = lfcl.reconstruct(inputs, rate, lenslet=True, **opts)
