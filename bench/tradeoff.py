@@ -85,7 +85,7 @@ POINTS = {
     "guided 40": dict(_GUIDE, iterations=40),
     "guided 20 GT maps": dict(_GUIDE, iterations=20, maps="ground truth"),
     "guided 20 tight": dict(_GUIDE, iterations=20, frame="tight", frame_density=1.0),
-    "guided 20 no keep": dict(_GUIDE, iterations=20, guide_options=GuideOptions(sigma=0.005, adaptive=4.0)),
+    "guided 20 no keep": dict(_GUIDE, iterations=20, guide_options=GuideOptions(sigma=0.005, adaptive=4.0, keep=0.0)),
     "balanced luma-only": dict(quality="balanced", luma_only=True),
     "best stop 1e-2": dict(quality="best", tolerance=1e-2),
     "best stop 3e-3": dict(quality="best", tolerance=3e-3),

@@ -15,7 +15,11 @@ render can be trusted:
 * where neither does (a hole filled from the background), 0.
 
 So the sparse prior repairs holes, occlusion edges and depth errors, where the render is
-not photo-consistent, and leaves what the render got right.  Starting from the render alone,
+not photo-consistent, and leaves what the render got right.  The output views mix the two
+again: the render with weight ``keep`` x confidence, but at least ``keep_floor`` where both
+inputs see the pixel (there the render's blend of two views and the solve are two estimates
+with partly independent errors, and their mean beats the solve alone on 9 of the 11 cases of
+``bench/tradeoff.py``; README "What the guide changes").  Starting from the render alone,
 with no soft data, does not work: with low thresholds the iteration converges to the
 frame's linear (band-limited) interpolation and forgets the render (Tower x2, 8 rows: the
 render 39.5 dB, 10 iterations later 30.9 dB; measured, README).
@@ -24,12 +28,13 @@ render 39.5 dB, 10 iterations later 30.9 dB; measured, README).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from .baselines import warp_pair
 
-__all__ = ["GuideOptions", "render_dense", "consistency_sigma", "noise_level"]
+__all__ = ["GuideOptions", "DenseRender", "render_dense", "consistency_sigma", "noise_level"]
 
 
 @dataclass(frozen=True)
@@ -41,7 +46,24 @@ class GuideOptions:
     single: float = 0.0  # weight of pixels only one input sees
     strength: float = 1.0  # overall factor on the weights
     keep: float = 1.0  # output = keep c render + (1 - keep c) solved on the synthesised views
+    keep_floor: float = 0.5  # c in that mix is at least this where both inputs see the pixel
     refine_maps: bool = False  # sub-pixel refinement of the estimated maps (lfcl.disparity.refine_disparity)
+
+
+class DenseRender(NamedTuple):
+    """The render of every dense row: ``values`` ((n - 1) D + 1, H, W, C), ``confidence``
+    ((n - 1) D + 1, H, W) in [0, 1] (the solver's data weight; 1 on the inputs' rows) and
+    ``both``: the pixels both neighbouring inputs see (blended, not one view or a hole)."""
+
+    values: np.ndarray
+    confidence: np.ndarray
+    both: np.ndarray
+
+    def keep_weight(self, options: GuideOptions) -> np.ndarray:
+        """The render's weight in the output views: ``keep`` x confidence, at least
+        ``keep_floor`` where both inputs see the pixel (1 on the inputs' rows)."""
+        floor = np.where(self.both, np.float32(options.keep_floor), np.float32(0.0))
+        return np.clip(options.keep * np.maximum(self.confidence, floor), 0.0, 1.0).astype(np.float32)
 
 
 def noise_level(floats: np.ndarray) -> float:
@@ -81,15 +103,14 @@ def consistency_sigma(floats: np.ndarray, maps: np.ndarray, options: GuideOption
 
 
 def render_dense(floats: np.ndarray, maps: np.ndarray, dense_step: int, options: GuideOptions = GuideOptions(),
-                 scale: float | np.ndarray = 1.0, sigma: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """DIBR render and confidence of every dense row between the inputs.
+                 scale: float | np.ndarray = 1.0, sigma: float | None = None) -> DenseRender:
+    """DIBR render, confidence and the pixels both inputs see, for every dense row between the inputs.
 
     floats: (n, H, W, C) views; maps: (n, H, W) disparity in px between consecutive inputs;
     ``scale``: the data range, one per channel or for all (the channels' differences are
     measured relative to it, so HDR channels of any magnitude weigh alike); ``sigma``: the
-    photo-consistency scale (default :func:`consistency_sigma` of these rows).  Returns values
-    ((n - 1) D + 1, H, W, C) float32 (the inputs on rows 0, D, 2D, ...) and confidence
-    ((n - 1) D + 1, H, W) float32 in [0, 1] (1 on the inputs' rows).
+    photo-consistency scale (default :func:`consistency_sigma` of these rows).  Returns a
+    :class:`DenseRender`: values float32 (the inputs on rows 0, D, 2D, ...), confidence float32.
     """
     n, h, w, c = floats.shape
     dense = (n - 1) * dense_step + 1
@@ -113,4 +134,5 @@ def render_dense(floats: np.ndarray, maps: np.ndarray, dense_step: int, options:
     agree = np.exp(-((differences / sigma) ** 2))
     confidence = options.strength * np.where(inner, agree, np.where(kind == 1, options.single, 0.0))
     confidence[::dense_step] = 1.0
-    return values, np.clip(confidence, 0.0, 1.0).astype(np.float32)
+    inner[::dense_step] = True
+    return DenseRender(values, np.clip(confidence, 0.0, 1.0).astype(np.float32), inner)

@@ -59,7 +59,7 @@ class Block:
     span: np.ndarray
     data: np.ndarray  # normalised, pre-sheared, padded EPIs (b c, H, W)
     guidance: tuple[np.ndarray, np.ndarray] | None = None  # (values, weights) EPIs
-    render: tuple[np.ndarray, np.ndarray] | None = None  # (views, confidence) of the output views
+    render: tuple[np.ndarray, np.ndarray] | None = None  # (views, the render's weight) of the output views
 
 
 class RowPass:
@@ -114,7 +114,8 @@ class RowPass:
             return block
         if maps is None:
             raise ValueError("a guided row pass needs the disparity maps of the band")
-        values, conf = render_dense(floats, maps, plan.dense_step, self.guide, self.data_range, self.sigma)
+        render = render_dense(floats, maps, plan.dense_step, self.guide, self.data_range, self.sigma)
+        values, conf = render.values, render.confidence
         nd = plan.dense_rows
         vrows = values.transpose(1, 3, 0, 2).reshape(b * c, nd, w)
         crows = np.repeat(conf.transpose(1, 0, 2)[:, None], c, axis=1).reshape(b * c, nd, w)
@@ -126,8 +127,8 @@ class RowPass:
         gv[:, : plan.top] = gv[:, plan.top : plan.top + 1]  # padding rows: the nearest dense row
         gv[:, plan.top + nd :] = gv[:, plan.top + nd - 1 : plan.top + nd]
         block.guidance = (gv, gw)
-        if self.guide.keep > 0:  # the render of the output views, kept where it is photo-consistent
-            block.render = (values[plan.output_rows], conf[plan.output_rows])
+        if self.guide.keep > 0:  # the render of the output views and its weight there (DenseRender.keep_weight)
+            block.render = (values[plan.output_rows], render.keep_weight(self.guide)[plan.output_rows])
         return block
 
     def finish(self, block: Block, solved: np.ndarray) -> np.ndarray:
@@ -138,9 +139,9 @@ class RowPass:
         dense = solved[:, plan.top + plan.output_rows].astype(np.float32) * block.span + block.lo
         result = sample_rows(dense, self.post, plan.shear)
         if block.render is not None and self.guide is not None:  # (b c, views, W) like result
-            values, conf = block.render
+            values, weight = block.render
             values = values.transpose(1, 3, 0, 2).reshape(result.shape)
-            keep = np.repeat(conf.transpose(1, 0, 2)[:, None], c, axis=1).reshape(result.shape) * self.guide.keep
+            keep = np.repeat(weight.transpose(1, 0, 2)[:, None], c, axis=1).reshape(result.shape)
             result = keep * values + (1 - keep) * result
         if self.lenslet:
             result = add_shared_detail(result, block.rows, plan.rate)

@@ -26,7 +26,7 @@ def _left_out(views, truth, rate):
 def test_render_is_the_dibr_view_and_trusts_only_what_both_inputs_agree_on():
     scene, truth, maps = _scene()
     inputs = truth[::4]
-    values, conf = render_dense(inputs.astype(np.float64), maps, 4)
+    values, conf, both = render_dense(inputs.astype(np.float64), maps, 4)
     np.testing.assert_allclose(values, dibr(inputs.astype(np.float64), 4, maps), atol=1e-6)
     assert values.shape == truth.shape and conf.shape == truth.shape[:3]
     assert np.all(conf[::4] == 1) and conf.min() >= 0 and conf.max() <= 1
@@ -35,8 +35,22 @@ def test_render_is_the_dibr_view_and_trusts_only_what_both_inputs_agree_on():
     assert np.median(mid) > 0.9
     # pixels neither input sees after warping (holes) or only one sees get no weight by default
     assert (mid < 0.1).any()
-    looser = render_dense(inputs.astype(np.float64), maps, 4, GuideOptions(single=0.5))[1]
+    looser = render_dense(inputs.astype(np.float64), maps, 4, GuideOptions(single=0.5)).confidence
     assert looser[2].sum() > mid.sum()
+    # both inputs see most of the background, not the holes and one-view pixels beside the disc
+    assert both[::4].all() and 0.5 < both[2].mean() < 1 and np.all(conf[2][~both[2]] == 0)
+
+
+def test_the_render_keeps_at_least_the_floor_where_both_inputs_see_the_pixel():
+    _, truth, maps = _scene()
+    render = render_dense(truth[::4].astype(np.float64), maps, 4)
+    weight = render.keep_weight(GuideOptions(keep_floor=0.5))
+    both, conf = render.both, render.confidence
+    np.testing.assert_array_equal(weight[both], np.maximum(conf[both], 0.5))
+    np.testing.assert_array_equal(weight[~both], conf[~both])  # one view or a hole: the solve decides
+    assert (conf[both] < 0.5).any()  # the floor matters on this scene
+    np.testing.assert_array_equal(render.keep_weight(GuideOptions(keep_floor=0.0)), conf)
+    assert np.all(render.keep_weight(GuideOptions(keep=0.0)) == 0)
 
 
 def test_noise_level_of_gaussian_noise():
@@ -80,12 +94,10 @@ def test_a_zero_weight_guide_is_only_a_start():
     assert np.all(np.isfinite(a))
 
 
-@pytest.mark.xfail(strict=True, reason="known gap (issue 8): since DIBR closes the cracks of its warped maps "
-                   "(2026-12) its render of this scene is 39.77 dB and the guided solve, which re-solves the "
-                   "occlusion edges that only one input sees, 38.63 (it was 38.44 against the old render's 37.45)")
 @pytest.mark.parametrize("backend", ["numpy", None])
 def test_guided_reconstruction_with_true_maps_is_not_below_dibr(backend):
-    """The sparse prior repairs what the render gets wrong (holes, edges) and keeps the rest."""
+    """The sparse prior repairs what the render gets wrong (holes, edges) and keeps the rest:
+    39.89 dB against DIBR's 39.77 (38.63 without the keep floor, which was this test's known gap)."""
     rate = 4
     scene, truth, maps = _scene(rate=rate)
     inputs = truth[::rate]
