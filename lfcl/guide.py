@@ -49,6 +49,16 @@ class GuideOptions:
     keep_floor: float = 0.5  # c in that mix is at least this where both inputs see the pixel
     refine_maps: bool = False  # sub-pixel refinement of the estimated maps (lfcl.disparity.refine_disparity)
 
+    def __post_init__(self):
+        bounds = {"sigma": (0.0, None), "adaptive": (0.0, None), "strength": (0.0, None),
+                  "single": (0.0, 1.0), "keep": (0.0, 1.0), "keep_floor": (0.0, 1.0)}
+        for name, (lo, hi) in bounds.items():
+            value = getattr(self, name)
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value)
+            if not ok or value < lo or (hi is not None and value > hi):
+                where = f"in [{lo:g}, {hi:g}]" if hi is not None else f">= {lo:g}"
+                raise ValueError(f"GuideOptions.{name} must be a number {where}, got {value!r}")
+
 
 class DenseRender(NamedTuple):
     """The render of every dense row: ``values`` ((n - 1) D + 1, H, W, C), ``confidence``

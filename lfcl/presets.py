@@ -30,12 +30,13 @@ _PLAIN_ITERATIONS = {
     "best": (20, 100, 150),
 }
 # guided solve: DORE iterations by frame scales J: (J <= 2, J = 3, J >= 4); at J <= 2 five
-# iterations were within 0.1 dB of twenty on every case, at J >= 4 twenty gained 0.85-2.9 dB over five
-# and forty were no better than twenty (32-row bands, README); "best" spends its time on a second
-# frame instead (the mean of two solves, twice the work)
+# iterations were within 0.1 dB of twenty on every case (so "balanced" takes five there: with eight it
+# was 1.08-1.09x slower than the unguided default it replaced on the two J <= 2 cases measured), at
+# J >= 4 twenty gained 0.85-2.9 dB over five and forty were no better than twenty (32-row bands,
+# README); "best" spends its time on a second frame instead (the mean of two solves, twice the work)
 _GUIDED_ITERATIONS = {
     "fast": (3, 5, 5),
-    "balanced": (8, 15, 20),
+    "balanced": (5, 15, 20),
     "best": (16, 20, 20),
 }
 QUALITIES = tuple(_PLAIN_ITERATIONS)

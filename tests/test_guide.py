@@ -53,6 +53,13 @@ def test_the_render_keeps_at_least_the_floor_where_both_inputs_see_the_pixel():
     assert np.all(render.keep_weight(GuideOptions(keep=0.0)) == 0)
 
 
+@pytest.mark.parametrize("field, value", [("keep_floor", 1.5), ("keep", -0.1), ("single", float("nan")),
+                                          ("sigma", -1.0), ("strength", "high")])
+def test_guide_options_out_of_range_are_refused_naming_the_field(field, value):
+    with pytest.raises(ValueError, match=f"GuideOptions.{field} must be a number"):
+        GuideOptions(**{field: value})
+
+
 def test_noise_level_of_gaussian_noise():
     rng = np.random.default_rng(0)
     views = 0.5 + rng.normal(0, 0.01, size=(3, 64, 128))
