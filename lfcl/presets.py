@@ -31,7 +31,8 @@ _PLAIN_ITERATIONS = {
 }
 # guided solve: DORE iterations by frame scales J: (J <= 2, J = 3, J >= 4); at J <= 2 five
 # iterations were within 0.1 dB of twenty on every case (so "balanced" takes five there: with eight it
-# was 1.08-1.09x slower than the unguided default it replaced on the two J <= 2 cases measured), at
+# was 1.08-1.09x slower than the unguided default it replaced on two J <= 2 cases; five: +0.01..+0.07 dB
+# there, -0.01 / -0.05 on Backgammon x2 / x4, whose bands get J = 2 frames), at
 # J >= 4 twenty gained 0.85-2.9 dB over five and forty were no better than twenty (32-row bands,
 # README); "best" spends its time on a second frame instead (the mean of two solves, twice the work)
 _GUIDED_ITERATIONS = {
