@@ -33,6 +33,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .baselines import warp_pair
+from .checks import check_number
 
 __all__ = ["GuideOptions", "DenseRender", "render_dense", "consistency_sigma", "noise_level"]
 
@@ -50,14 +51,10 @@ class GuideOptions:
     refine_maps: bool = False  # sub-pixel refinement of the estimated maps (lfcl.disparity.refine_disparity)
 
     def __post_init__(self):
-        bounds = {"sigma": (0.0, None), "adaptive": (0.0, None), "strength": (0.0, None),
-                  "single": (0.0, 1.0), "keep": (0.0, 1.0), "keep_floor": (0.0, 1.0)}
-        for name, (lo, hi) in bounds.items():
-            value = getattr(self, name)
-            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value)
-            if not ok or value < lo or (hi is not None and value > hi):
-                where = f"in [{lo:g}, {hi:g}]" if hi is not None else f">= {lo:g}"
-                raise ValueError(f"GuideOptions.{name} must be a number {where}, got {value!r}")
+        for name in ("sigma", "adaptive", "strength"):
+            check_number(f"GuideOptions.{name}", getattr(self, name), minimum=0)
+        for name in ("single", "keep", "keep_floor"):
+            check_number(f"GuideOptions.{name}", getattr(self, name), minimum=0, maximum=1)
 
 
 class DenseRender(NamedTuple):

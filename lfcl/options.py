@@ -8,10 +8,10 @@ use this), and the names of their choices (the CLI takes its ``choices`` from he
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
+from .checks import check_number
 from .epi import SHEAR_METHODS as SHEARS
 from .guide import GuideOptions
 
@@ -34,20 +34,6 @@ GUIDES = ("dibr", "none")
 def _choice(name: str, value: Any, choices: tuple) -> None:
     if value not in choices:
         raise ValueError(f"{name} must be one of {', '.join(map(str, choices))}, got {value!r}")
-
-
-def _number(name: str, value: Any, *, minimum: float | None = None, above: float | None = None,
-            integer: bool = False, optional: bool = False) -> None:
-    if value is None and optional:
-        return
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(float(value)):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    if integer and int(value) != value:
-        raise ValueError(f"{name} must be an integer, got {value!r}")
-    if minimum is not None and value < minimum:
-        raise ValueError(f"{name} must be >= {minimum:g}, got {value!r}")
-    if above is not None and not value > above:
-        raise ValueError(f"{name} must be > {above:g}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -97,16 +83,16 @@ class Options:
             _choice("frame_fit", self.frame_fit, FRAME_FITS)
         if self.guide is not None:
             _choice("guide", self.guide, GUIDES)
-        _number("iterations", self.iterations, minimum=1, integer=True, optional=True)
-        _number("lambda_max", self.lambda_max, above=0, optional=True)
-        _number("lambda_min", self.lambda_min, above=0)
-        _number("tolerance", self.tolerance, minimum=0)
-        _number("scales", self.scales, minimum=1, integer=True, optional=True)
-        _number("dense_step", self.dense_step, minimum=1, integer=True, optional=True)
-        _number("min_height", self.min_height, minimum=1, integer=True, optional=True)
-        _number("rows_per_block", self.rows_per_block, minimum=1, integer=True, optional=True)
-        _number("memory_budget", self.memory_budget, above=0)
-        _number("frame_density", self.frame_density, above=0)
+        check_number("iterations", self.iterations, minimum=1, integer=True, optional=True)
+        check_number("lambda_max", self.lambda_max, above=0, optional=True)
+        check_number("lambda_min", self.lambda_min, above=0)
+        check_number("tolerance", self.tolerance, minimum=0)
+        check_number("scales", self.scales, minimum=1, integer=True, optional=True)
+        check_number("dense_step", self.dense_step, minimum=1, integer=True, optional=True)
+        check_number("min_height", self.min_height, minimum=1, integer=True, optional=True)
+        check_number("rows_per_block", self.rows_per_block, minimum=1, integer=True, optional=True)
+        check_number("memory_budget", self.memory_budget, above=0)
+        check_number("frame_density", self.frame_density, above=0)
         for name in ("luma_only", "lenslet"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")

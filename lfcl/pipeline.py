@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from .epi import EPIPlan, sample_rows
-from .guide import GuideOptions, render_dense
+from .guide import DenseRender, GuideOptions, render_dense
 from .lenslet import add_shared_detail
 from .shearlets import FrameSpectra
 
@@ -128,7 +128,8 @@ class RowPass:
         gv[:, plan.top + nd :] = gv[:, plan.top + nd - 1 : plan.top + nd]
         block.guidance = (gv, gw)
         if self.guide.keep > 0:  # the render of the output views and its weight there (DenseRender.keep_weight)
-            block.render = (values[plan.output_rows], render.keep_weight(self.guide)[plan.output_rows])
+            views = DenseRender(*(a[plan.output_rows] for a in render))
+            block.render = (views.values, views.keep_weight(self.guide))
         return block
 
     def finish(self, block: Block, solved: np.ndarray) -> np.ndarray:

@@ -1,5 +1,7 @@
 """Disparity guidance: the DIBR render of every dense row as start and soft data."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -53,10 +55,15 @@ def test_the_render_keeps_at_least_the_floor_where_both_inputs_see_the_pixel():
     assert np.all(render.keep_weight(GuideOptions(keep=0.0)) == 0)
 
 
-@pytest.mark.parametrize("field, value", [("keep_floor", 1.5), ("keep", -0.1), ("single", float("nan")),
-                                          ("sigma", -1.0), ("strength", "high")])
-def test_guide_options_out_of_range_are_refused_naming_the_field(field, value):
-    with pytest.raises(ValueError, match=f"GuideOptions.{field} must be a number"):
+@pytest.mark.parametrize("field, value, message", [
+    ("keep_floor", 1.5, "GuideOptions.keep_floor must be <= 1, got 1.5"),
+    ("keep", -0.1, "GuideOptions.keep must be >= 0, got -0.1"),
+    ("single", float("nan"), "GuideOptions.single must be a finite number, got nan"),
+    ("sigma", -1.0, "GuideOptions.sigma must be >= 0, got -1.0"),
+    ("strength", "high", "GuideOptions.strength must be a finite number, got 'high'"),
+])
+def test_guide_options_out_of_range_are_refused_naming_the_field(field, value, message):
+    with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
         GuideOptions(**{field: value})
 
 
