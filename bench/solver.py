@@ -12,10 +12,13 @@ them alike; build and first call excluded and reported apart) for
 and the ratios lfcl / pyFFTW.  With lfcl's tight frame (``--frames tight``, the wedge of
 ``--slope`` px per dense row: 1.0 is the widest, the least to prune) the engine is also
 timed with pruned transforms off (``opencl_unpruned``), side by side, and the fraction of
-the along-x column transforms pruning keeps is reported.  Ends with one JSON line of all
-figures.
+the along-x column transforms pruning keeps is reported; with ``--transposing`` also the
+engine on (H, W) planes, a transpose inside every 2-D transform (``opencl_hw``: the layout
+before the transpose-free LINES passes, kept for the fused GPU path).  Ends with one JSON
+line of all figures.
 
     python bench/solver.py [--sizes 256x640,512x512] [--scales 3,4,5] [--batch 16] [--frames authors,tight]
+                           [--transposing]
 """
 
 from __future__ import annotations
@@ -45,6 +48,9 @@ def main(argv=None) -> int:
     ap.add_argument("--slope", type=float, default=1.0, help="tight frame's wedge, px per dense row (0, 1]")
     ap.add_argument("--radix-limit", type=int, help="also time the engine with FFT plans of the fewest passes of "
                                                     "radix up to this, 0: the classic radix-8 plans (opencl_rN)")
+    ap.add_argument("--transposing", action="store_true",
+                    help="also time the engine on spatial (H, W) planes, with a transpose per 2-D "
+                         "transform (the layout before the transpose-free passes; opencl_hw)")
     args = ap.parse_args(argv)
     from lfcl.device import device_label, get_queue
     from lfcl.engine import _Engine, device_filters
@@ -110,6 +116,9 @@ def main(argv=None) -> int:
             name = f"opencl_r{args.radix_limit}"
             engines[name] = _Engine(queue, spectra, opts, "float32", mask[:, 0], known, max_radix=args.radix_limit)
             engines[name].solve(data[:2], batch=2)
+        if args.transposing:
+            engines["opencl_hw"] = _Engine(queue, spectra, opts, "float32", mask[:, 0], known, spatial="HW")
+            engines["opencl_hw"].solve(data[:2], batch=2)
         if frame == "tight":
             engines["opencl_unpruned"] = _Engine(queue, spectra, opts, "float32", mask[:, 0], known, pruned=False)
             engines["opencl_unpruned"].solve(data[:2], batch=2)
@@ -138,6 +147,8 @@ def main(argv=None) -> int:
         if args.radix_limit is not None:
             key = f"opencl_r{args.radix_limit}_ms"
             extra += f"  radix<={args.radix_limit} {row[key]:7.1f} ({row[key] / row['opencl_ms']:.2f}x)"
+        if args.transposing:
+            extra += f"  (H, W) planes {row['opencl_hw_ms']:7.1f} ({row['opencl_hw_ms'] / row['opencl_ms']:.2f}x)"
         print(f"{h}x{w} J={j} {frame} K={spectra.channels:3d}: opencl {row['opencl_ms']:7.1f}{extra}  "
               f"numpy {row['numpy_ms']:7.1f}  "
               f"scipy {row.get('scipy_ms', float('nan')):7.1f}  pyfftw {row.get('pyfftw_ms', float('nan')):7.1f}  "

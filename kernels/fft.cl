@@ -6,20 +6,23 @@
  * = imaginary part): one complex transform does two real ones, and since every filter of
  * the frame is real and even in frequency, filtering the pair is filtering each EPI.
  *
- * Design for CPUs (PoCL vectorises across the work-items of a work-group) and GPUs alike:
- * work-item (c, j, b) does butterfly j of column c = col0 + get_global_id(0) of transform b
- * (a launch may cover only a range of the C columns: pruned transforms), so neighbouring
- * work-items load and store neighbouring, contiguous floats of both planes and share the
- * twiddle (a broadcast from a table computed in float64 on the host).  The axis that is
- * contiguous in memory goes through transpose.cl.
+ * Design for CPUs (PoCL vectorises across the work-items of a work-group) and GPUs alike.
+ * Layout COLS: work-item (c, j, b) does butterfly j of column c = col0 + get_global_id(0) of
+ * transform b (a launch may cover only a range of the C columns: pruned transforms), so
+ * neighbouring work-items load and store neighbouring, contiguous floats of both planes and
+ * share the twiddle (a broadcast from a planar table computed in float64 on the host:
+ * tw[w] + i tw[N + w]).  Layout LINES transforms the contiguous axis of (batch, C, N) planes
+ * without a transpose: neighbouring work-items take neighbouring butterflies j of one line
+ * (the transposed pass below, whose stores are contiguous) and load neighbouring twiddles.
  *
  * Only the variants a plan uses are compiled (lfcl/programs.py).  A variant is a radix
- * (2, 3, 4, 5, 8, 12, 15; 1: the fusions alone), a direction (fwd: sign -1, inv: +1), a
- * first-load mode LM (PLAIN, THRESHOLD at tau, FILTER: times a filter plane) and a last-store
- * mode SM (PLAIN, FILTER: times a filter plane, ACCUMULATE: acc += v * filter).  Either
- *   VARIANTS = V(R, DIR, LM, SM) V(...) ...  (put first by the host) -> kernels stockham_R_DIR_LM_SM,
- * one program for a whole plan, or
- *   -D RADIX=R -D SIGN=-1|1 -D LM=... -D SM=...  -> one kernel "stockham".
+ * (2, 3, 4, 5, 8, 12, 15 and the generated composites; 1: the fusions alone), a direction
+ * (fwd: sign -1, inv: +1), a first-load mode LM (PLAIN, THRESHOLD at tau, FILTER: times a
+ * filter plane), a last-store mode SM (PLAIN, FILTER: times a filter plane, ACCUMULATE:
+ * acc += v * filter) and a layout L (COLS, LINES).  Either
+ *   VARIANTS = V(R, DIR, LM, SM, L) V(...) ...  (put first by the host)
+ *     -> kernels stockham_R_DIR_LM_SM_L, one program for a whole plan, or
+ *   -D RADIX=R -D SIGN=-1|1 -D LM=... -D SM=... -D LAYOUT=L  -> one kernel "stockham".
  * Plus -D REAL=float|double; radices 12 and 15 need their TW<R>_<e>_RE/_IM twiddle literals.
  */
 
@@ -27,32 +30,35 @@
 
 /* The load and store fusions are compile-time (LM, SM): uniform run-time branches around
  * the loads and stores keep LLVM from vectorising across work-items. */
-#define STOCKHAM(NAME, R, SIGN, LM, SM)                                                          \
+#define STOCKHAM(NAME, R, SIGN, LM, SM, L)                                                       \
     __kernel void NAME(__global const real_t *restrict in, __global real_t *restrict out,        \
                        __global const real_t *restrict tw, const int N, const int C,             \
                        const int col0, const int Ns, const int twoff, const real_t tau,          \
                        __global const real_t *restrict lfilt, const long lfoff,                  \
                        __global const real_t *restrict sfilt, const long sfoff)                  \
     {                                                                                            \
-        const int c = col0 + get_global_id(0);                                                   \
-        const int j = get_global_id(1);                                                          \
+        const int c = col0 + CAT(LINE_ID_, L);                                                   \
+        const int j = CAT(BUTTERFLY_ID_, L);                                                     \
         const size_t plane = (size_t)N * (size_t)C;                                              \
         const size_t base = (size_t)get_global_id(2) * 2 * plane;                                \
         const int stride = N / R;                                                                \
-        const int k = j % Ns;                                                                    \
-        CAT(REP, R)(LOAD_ONE, LM, 0)                                                             \
-        if (Ns > 1) {                                                                            \
+        CAT(SPLIT_, L)                                                                           \
+        const int idx = group * Ns * R + k;                                                      \
+        CAT(REP, R)(LOAD_ONE, LM, L)                                                             \
+        if (CAT(TWIDDLE_FIRST_, L) && Ns > 1) {                                                  \
             CAT(REP, R)(TWIDDLE_ONE, SIGN, 0)                                                    \
         }                                                                                        \
         CAT(BF, R)((real_t)SIGN);                                                                \
-        const int idx = (j / Ns) * Ns * R + k;                                                   \
-        CAT(REP, R)(STORE_ONE, SM, 0)                                                            \
+        if (!CAT(TWIDDLE_FIRST_, L) && Ns > 1) {                                                 \
+            CAT(REP, R)(TWIDDLE_ONE, SIGN, 0)                                                    \
+        }                                                                                        \
+        CAT(REP, R)(STORE_ONE, SM, L)                                                            \
     }
 
-#define LOAD_ONE(t, LM, unused)                                                                  \
+#define LOAD_ONE(t, LM, L)                                                                       \
     real_t v##t##r, v##t##i;                                                                     \
     {                                                                                            \
-        const size_t e = (size_t)(j + t * stride) * C + c;                                       \
+        const size_t e = CAT(ELEMENT_, L)(CAT(FROM_, L)(t));                                     \
         v##t##r = in[base + e];                                                                  \
         v##t##i = in[base + plane + e];                                                          \
         CAT(LOAD_, LM)(v##t##r, v##t##i, e);                                                     \
@@ -60,20 +66,54 @@
 #define TWIDDLE_ONE(t, SIGN, unused)                                                             \
     if (t > 0) {                                                                                 \
         const int w = twoff + (t - 1) * Ns + k;                                                  \
-        CMUL_INPLACE(v##t##r, v##t##i, tw[2 * w], -(SIGN) * tw[2 * w + 1]);                      \
+        CMUL_INPLACE(v##t##r, v##t##i, tw[w], -(SIGN) * tw[N + w]);                              \
     }
-#define STORE_ONE(t, SM, unused)                                                                 \
+#define STORE_ONE(t, SM, L)                                                                      \
     {                                                                                            \
-        const size_t e = (size_t)(idx + t * Ns) * C + c;                                         \
+        const size_t e = CAT(ELEMENT_, L)(CAT(TO_, L)(t));                                       \
         CAT(STORE_, SM)(v##t##r, v##t##i, e);                                                    \
     }
+
+/* COLS: the transform runs down columns (element n of column c at n C + c), neighbouring
+ * work-items take neighbouring columns; LINES: along contiguous lines (element n of line c
+ * at c N + n), neighbouring work-items take neighbouring butterflies, so no transpose. */
+#define LINE_ID_COLS get_global_id(0)
+#define BUTTERFLY_ID_COLS get_global_id(1)
+#define ELEMENT_COLS(n) ((size_t)(n) * C + c)
+#define LINE_ID_LINES get_global_id(1)
+#define BUTTERFLY_ID_LINES get_global_id(0)
+#define ELEMENT_LINES(n) ((size_t)c * N + (n))
+
+/* COLS passes are the decimation-in-time Stockham pass (host order Ns = 1, R1, R1 R2, ...):
+ * load j + t N / R, twiddle, butterfly, store idx + t Ns.  LINES passes are its transpose
+ * (the DFT matrix is symmetric, so F = S_L ... S_1 = S_1^T ... S_L^T; host order reversed,
+ * Ns = N / R_L first): load idx + t Ns, butterfly, twiddle, store j + t N / R.  Their stores
+ * are contiguous in every pass and the one strided access (Ns = 1, stride R) is a load:
+ * the DIT order would scatter its first pass's stores, which PoCL runs 2-3x slower. */
+#define FROM_COLS(t) (j + (t) * stride)
+#define TO_COLS(t) (idx + (t) * Ns)
+#define TWIDDLE_FIRST_COLS 1
+#define FROM_LINES(t) (idx + (t) * Ns)
+#define TO_LINES(t) (j + (t) * stride)
+#define TWIDDLE_FIRST_LINES 0
+
+/* j = group Ns + k.  COLS: j is the same across a vector of work-items, a scalar division;
+ * LINES: it differs per work-item, and PoCL would run a vector's integer divisions one by
+ * one, so the quotient comes from a float multiply, exact for j < 2^22: (j + 1/2) / Ns is at
+ * least 1 / (2 Ns) away from an integer, the rounding error below (j / Ns) 2^-23. */
+#define SPLIT_COLS                                                                               \
+    const int group = j / Ns;                                                                    \
+    const int k = j - group * Ns;
+#define SPLIT_LINES                                                                              \
+    const int group = (int)(((float)j + 0.5f) * (1.0f / (float)Ns));                             \
+    const int k = j - group * Ns;
 
 #define SIGN_fwd -1
 #define SIGN_inv 1
 
 #ifdef VARIANTS
-#define V(R, DIR, LM, SM) STOCKHAM(stockham_##R##_##DIR##_##LM##_##SM, R, CAT(SIGN_, DIR), LM, SM)
+#define V(R, DIR, LM, SM, L) STOCKHAM(stockham_##R##_##DIR##_##LM##_##SM##_##L, R, CAT(SIGN_, DIR), LM, SM, L)
 VARIANTS
 #else
-STOCKHAM(stockham, RADIX, SIGN, LM, SM)
+STOCKHAM(stockham, RADIX, SIGN, LM, SM, LAYOUT)
 #endif

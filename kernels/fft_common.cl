@@ -15,8 +15,10 @@
 #define CAT2(a, b) a##b
 #define CAT(a, b) CAT2(a, b)
 
-/* no fabs(): PoCL does not inline it, and the call stops vectorisation across work-items */
-inline real_t hard_threshold(real_t v, real_t tau) { return (v > tau || v < -tau) ? v : (real_t)0; }
+/* v where |v| > tau, else 0.  No fabs(): PoCL does not inline it, and the call stops
+ * vectorisation across work-items; a product with the comparison, not a select: PoCL's
+ * vectoriser gave up on the select in the transposed (LINES) passes, 2x slower then. */
+inline real_t hard_threshold(real_t v, real_t tau) { return v * (real_t)((v > tau) | (v < -tau)); }
 
 /* (ar, ai) *= (wr, s_conj * wi): s_conj = +1 multiplies by w, -1 by conj(w) */
 #define CMUL_INPLACE(ar, ai, wr, wi)                                                             \

@@ -24,7 +24,7 @@
 #define STWID(t, S, unused)                                                                      \
     if (t > 0) {                                                                                 \
         const int w = TWOFF_ + (t - 1) * NS_ + k;                                                \
-        CMUL_INPLACE(v##t##r, v##t##i, tw[2 * w], -(S) * tw[2 * w + 1]);                         \
+        CMUL_INPLACE(v##t##r, v##t##i, tw[w], -(S) * tw[N + w]);                                 \
     }
 #define SSTORE(t, DST, unused)                                                                   \
     DST##r[(idx + t * NS_) * TC + lc] = v##t##r;                                                 \

@@ -24,13 +24,27 @@
 #define DATA_WEIGHT(mask, y, i) (mask)[y]
 #endif
 
-/* x = f + alpha * m * (g - f); optionally also copies f to f_copy (used to seed the history). */
+/* Where pixel (y, c) of EPI b lies: planes (H, W), or with -D T_CONTIGUOUS planes (W, H)
+ * (t contiguous: the FFT plan without transposes, lfcl/fft.py PairFFT2D spatial "WH").  The
+ * pointwise kernels run work-items along the contiguous axis first. */
+#ifdef T_CONTIGUOUS
+#define PIXEL(b, y, c) (((size_t)(b) * W + (c)) * H + (y))
+#define PIXEL_IDS                                                                                \
+    const int y = get_global_id(0), H = get_global_size(0);                                     \
+    const int c = get_global_id(1), W = get_global_size(1);
+#else
+#define PIXEL(b, y, c) (((size_t)(b) * H + (y)) * W + (c))
+#define PIXEL_IDS                                                                                \
+    const int c = get_global_id(0), W = get_global_size(0);                                     \
+    const int y = get_global_id(1), H = get_global_size(1);
+#endif
+
+/* x = f + alpha * m * (g - f). */
 __kernel void data_step(__global const real_t *restrict f, __global const real_t *restrict g,
                         __global const real_t *restrict row_mask, __global real_t *restrict x, const real_t alpha)
 {
-    const int c = get_global_id(0), W = get_global_size(0);
-    const int y = get_global_id(1), H = get_global_size(1);
-    const size_t i = ((size_t)get_global_id(2) * H + y) * W + c;
+    PIXEL_IDS
+    const size_t i = PIXEL(get_global_id(2), y, c);
     const real_t fv = f[i];
     x[i] = fv + alpha * DATA_WEIGHT(row_mask, y, i) * (g[i] - fv);
 }
@@ -53,13 +67,12 @@ __kernel void dore_beta(__global const real_t *restrict fh, __global const real_
     __local acc_t num_l[WG], den_l[WG];
     const int b = get_group_id(0);
     const int lid = get_local_id(0);
-    const size_t base = (size_t)b * H * W;
     const real_t beta1 = stage == 2 ? beta[2 * b] : (real_t)0;
     acc_t num = 0, den = 0;
     const int total = known * W;
     for (int t = lid; t < total; t += WG) {
         const int row = t / W, col = t - row * W;
-        const size_t i = base + (size_t)(top + row * step) * W + col;
+        const size_t i = PIXEL(b, top + row * step, col);
         const real_t h = fh[i];
         real_t a, d;
         if (stage == 1) {
@@ -96,10 +109,9 @@ __kernel void dore_update(__global const real_t *restrict fh, __global const rea
                           __global const real_t *restrict g, __global const real_t *restrict row_mask,
                           __global real_t *restrict f_new, __global real_t *restrict x, const real_t alpha)
 {
-    const int c = get_global_id(0), W = get_global_size(0);
-    const int y = get_global_id(1), H = get_global_size(1);
+    PIXEL_IDS
     const int b = get_global_id(2);
-    const size_t i = ((size_t)b * H + y) * W + c;
+    const size_t i = PIXEL(b, y, c);
     const real_t b1 = beta[2 * b], b2 = beta[2 * b + 1];
     const real_t h = fh[i];
     const real_t ft = h + b1 * (h - f1[i]);

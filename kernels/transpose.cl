@@ -37,9 +37,9 @@ __kernel void transpose_block(__global const real_t *restrict in, __global real_
 }
 
 
-/* Rows of real planes (planes, R, C) set to zero: work-item (c, r, plane); a launch covers
- * the rows of one range (a global offset), for the pruned inverse's skipped columns. */
-__kernel void zero_rows(__global real_t *restrict out, const int R, const int C)
+/* A block of real planes (planes, R, C) set to zero: work-item (c, r, plane); a launch covers
+ * one range of rows or of columns (a global offset), for the pruned inverse's skipped columns. */
+__kernel void zero_block(__global real_t *restrict out, const int R, const int C)
 {
     const size_t base = (size_t)get_global_id(2) * (size_t)R * (size_t)C;
     out[base + (size_t)get_global_id(1) * C + get_global_id(0)] = (real_t)0;

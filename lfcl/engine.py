@@ -25,7 +25,16 @@ import numpy as np
 from .cache import context_cached
 from .device import check_device, device_label, get_queue, has_fp64
 from .epi import EPIPlan
-from .fft import PRUNE_MAX_FRACTION, ColumnSupport, PairFFT2D, column_ranges, pair_plan
+from .fft import (
+    PRUNE_MAX_FRACTION,
+    ColumnSupport,
+    PairFFT2D,
+    column_ranges,
+    largest_divisor,
+    pair_plan,
+    prefers_fused,
+    transpose_planes,
+)
 from .programs import REDUCTION_WG, get_kernel
 from .reference import DORE_EPS, SolverOptions, StopRule, guided_data, interpolated_start, threshold_levels
 from .shearlets import FrameSpectra
@@ -149,7 +158,8 @@ def solve_on_device(queue, data: np.ndarray, row_mask: np.ndarray, known_rows: n
 
 class _Engine:
     def __init__(self, queue, spectra: FrameSpectra, options: SolverOptions, precision: str,
-                 row_mask: np.ndarray, known_rows: np.ndarray, pruned: bool = True, max_radix: int | None = None):
+                 row_mask: np.ndarray, known_rows: np.ndarray, pruned: bool = True, max_radix: int | None = None,
+                 spatial: str | None = None):
         if precision not in ("float32", "float64"):
             raise ValueError(f"precision must be 'float32' or 'float64', got {precision!r}")
         self.queue = queue
@@ -160,9 +170,18 @@ class _Engine:
         h, w = spectra.shape
         self.shape = (h, w)
         self.options = options
-        self.fft: PairFFT2D = pair_plan(ctx, (h, w), self.real, max_radix=max_radix)  # radix limit: lfcl.fft.factorize
+        # on the Stockham passes (CPUs) the EPIs live on the device as (W, H) planes, t
+        # contiguous: no transpose in any transform (lfcl.fft.PairFFT2D); transposed once
+        # on upload and on fetch.  The fused GPU path keeps (H, W).  ``spatial="HW"`` forces
+        # the transposing path (the bench's side-by-side comparison).
+        if spatial is None:
+            spatial = "HW" if prefers_fused(queue.device) else "WH"
+        self.fft: PairFFT2D = pair_plan(ctx, (h, w), self.real, max_radix=max_radix,  # radix limit: fft.factorize
+                                        spatial=spatial)
+        self.transposed = self.fft.spatial == "WH"
         self.filters = device_filters(ctx, spectra, self.real)
-        defines = (f"WG={REDUCTION_WG}",) + (("ACC_DOUBLE",) if has_fp64(queue.device) else ())
+        defines = ((f"WG={REDUCTION_WG}",) + (("ACC_DOUBLE",) if has_fp64(queue.device) else ())
+                   + (("T_CONTIGUOUS",) if self.transposed else ()))
         self._defines = defines
         self.k_beta = get_kernel(ctx, "solver.cl", self.real, "dore_beta", defines)
         self.k_norms = get_kernel(ctx, "solver.cl", self.real, "change_norms", defines)
@@ -241,15 +260,20 @@ class _Engine:
         real = self.real.type
         guided = guide is not None
         # the host arrays must outlive the non-blocking uploads: keep them until fetch()
-        self._upload = np.ascontiguousarray(chunk * self.row_mask[None, :, None], dtype=self.real)
+        self._uploads = [np.ascontiguousarray(chunk * self.row_mask[None, :, None], dtype=self.real)]
         if guided:  # g holds the data step's target (known rows: data; elsewhere: the guide)
-            weight, target = guided_data(self._upload, self.row_mask[None, :, None], guide[0], guide[1])
-            self._upload, self._upload_w = np.ascontiguousarray(target), np.ascontiguousarray(weight)
-            cl.enqueue_copy(q, ws.ensure_weights(q.context), self._upload_w, is_blocking=False)
-        cl.enqueue_copy(q, ws.g, self._upload, is_blocking=False)
+            weight, target = guided_data(self._uploads[0], self.row_mask[None, :, None], guide[0], guide[1])
+            self._uploads = [np.ascontiguousarray(target), np.ascontiguousarray(weight)]
+            self._to_device(self._uploads[1], ws.ensure_weights(q.context), ws.work[1])
+        self._to_device(self._uploads[0], ws.g, ws.work[1])
         mask_arg = ws.weight if guided else ws.row_mask
         k_data, k_update = self._pointwise("data_step", guided), self._pointwise("dore_update", guided)
-        gsize = (w, h, b)
+        gsize = (h, w, b) if self.transposed else (w, h, b)
+        # explicit work-groups along the contiguous axis: PoCL's own choice for (H, W, b) on
+        # (W, H) planes ran the pointwise kernels 2x slower (bench/solver.py)
+        group = min(128, q.device.max_work_group_size)
+        across = largest_divisor(gsize[0], group) or 1
+        lsize = (across, largest_divisor(gsize[1], max(1, group // across)) or 1, 1)
         f, f1, f2, f_new = ws.f
         pairs = b // 2
         nbytes = b * h * w * self.real.itemsize
@@ -260,12 +284,13 @@ class _Engine:
             fft.forward(q, ws.x, ws.work[0], pairs, out=ws.spectrum)
             res = fft.inverse(q, ws.spectrum, ws.work[0], ws.work[1], pairs, load_filter=(self.filters.lowpass, 0))
         else:
-            self._upload_f0 = np.ascontiguousarray(interpolated_start(self._upload, self.known_rows), dtype=self.real)
-            cl.enqueue_copy(q, ws.work[0], self._upload_f0, is_blocking=False)
+            self._uploads.append(np.ascontiguousarray(interpolated_start(self._uploads[0], self.known_rows),
+                                                      dtype=self.real))
+            self._to_device(self._uploads[-1], ws.work[0], ws.work[1])
             res = ws.work[0]
         for dst in (f, f1, f2):
             cl.enqueue_copy(q, dst, res, byte_count=nbytes)
-        k_data(q, gsize, None, f, ws.g, mask_arg, ws.x, self.alpha)
+        k_data(q, gsize, lsize, f, ws.g, mask_arg, ws.x, self.alpha)
         dore = self.options.method == "dore"
         if not dore:
             cl.enqueue_fill_buffer(q, ws.beta, np.zeros(1, self.real), 0, 2 * b * self.real.itemsize)
@@ -290,7 +315,7 @@ class _Engine:
                     self.k_beta(q, (b * REDUCTION_WG,), (REDUCTION_WG,), f_hat, f1, f2, ws.g, ws.beta,
                                 np.int32(h), np.int32(w), np.int32(self.top), np.int32(self.step),
                                 np.int32(self.known), np.int32(stage), real(DORE_EPS))
-            k_update(q, gsize, None, f_hat, f1, f2, ws.beta, ws.g, mask_arg, f_new, ws.x, self.alpha)
+            k_update(q, gsize, lsize, f_hat, f1, f2, ws.beta, ws.g, mask_arg, f_new, ws.x, self.alpha)
             converged = False
             if stop.wants_change(i):
                 self.k_norms(q, (b * REDUCTION_WG,), (REDUCTION_WG,), f_new, f, ws.norms, np.int32(h * w))
@@ -301,18 +326,35 @@ class _Engine:
             # history: f2 <- f1, f1 <- f, f <- f_new (the old f2 becomes the next target)
             f, f1, f2, f_new = f_new, f, f1, f2
             if callback is not None:
-                cb = np.empty((b, h, w), self.real)
-                cl.enqueue_copy(q, cb, f)
-                callback(i, cb)
+                callback(i, self._from_device(f, b, ws.work[0]))
             if converged:
                 break
         self._result = f
 
-    def fetch(self, b: int) -> np.ndarray:
+    def _to_device(self, host: np.ndarray, dst, stage) -> None:
+        """Upload (b, H, W) EPIs into ``dst`` in the engine's layout (through ``stage``)."""
+        cl = _cl()
+        if not self.transposed:
+            cl.enqueue_copy(self.queue, dst, host, is_blocking=False)
+            return
+        b, h, w = host.shape
+        cl.enqueue_copy(self.queue, stage, host, is_blocking=False)
+        transpose_planes(self.queue, self.queue.context, self.real, stage, dst, b, h, w)
+
+    def _from_device(self, src, b: int, stage) -> np.ndarray:
+        """(b, H, W) EPIs from ``src`` in the engine's layout (through ``stage``)."""
         h, w = self.shape
         out = np.empty((b, h, w), self.real)
-        _cl().enqueue_copy(self.queue, out, self._result)
+        if self.transposed:
+            transpose_planes(self.queue, self.queue.context, self.real, src, stage, b, w, h)
+            src = stage
+        _cl().enqueue_copy(self.queue, out, src)
         return out
+
+    def fetch(self, b: int) -> np.ndarray:
+        ws = self._workspace
+        assert ws is not None
+        return self._from_device(self._result, b, ws.work[1] if self._result is ws.work[0] else ws.work[0])
 
 
 class OpenCLSolver:

@@ -42,7 +42,7 @@ from .programs import (
     stockham_kernels,
 )
 
-__all__ = ["factorize", "AxisFFT", "PairFFT2D", "ColumnSupport", "column_ranges",
+__all__ = ["factorize", "AxisFFT", "PairFFT2D", "SPATIAL_LAYOUTS", "ColumnSupport", "column_ranges",
            "rfft2", "irfft2", "fft2", "ifft2", "pair_plan", "axis_plan"]
 
 
@@ -119,8 +119,9 @@ CPU_MAX_RADIX = 16
 
 
 @functools.lru_cache(maxsize=1024)  # called per pass and launch on the solver's hot path
-def _local_columns(c: int, limit: int = 256) -> int | None:
-    """Largest divisor of c not above limit (work-group width along the contiguous axis).
+def largest_divisor(c: int, limit: int = 256) -> int | None:
+    """Largest divisor of c not above limit (work-group sides: a launch's global size must be
+    a multiple of its local size).
 
     256 rather than 64: on PoCL, 256x640 transforms ran 30 % faster, other sizes alike."""
     for d in range(min(c, limit), 0, -1):
@@ -140,7 +141,7 @@ class AxisFFT:
         self.real = real_dtype(dtype)
         self.radices = factorize(self.n, max_radix)
         self.context = context
-        # twiddles in float64 on the host: tw[(t - 1) Ns + k] = exp(-2 pi i t k / (Ns R))
+        # twiddles in float64 on the host: tw[(t - 1) Ns + k + offset] = exp(-2 pi i t k / (Ns R))
         tables, self.passes = [], []
         ns, offset = 1, 0
         for r in self.radices:
@@ -151,24 +152,29 @@ class AxisFFT:
             tables.append(table)
             offset += table.size
             ns *= r
-        table = np.concatenate(tables + [np.ones(1)]).astype(complex_dtype(self.real))
+        table = np.concatenate(tables + [np.ones(1)])  # sum of (R - 1) Ns over the passes = N - 1
+        assert table.size == self.n
+        # planar, real parts then imaginary parts (tw[w], tw[N + w]): the LINES passes load
+        # a vector of neighbouring k, contiguous only in this layout
+        table = np.concatenate([table.real, table.imag]).astype(self.real)
         self.twiddles = cl.Buffer(context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=table)
         self._dummy = cl.Buffer(context, cl.mem_flags.READ_ONLY, 16)
 
-    def variants(self, inverse: bool, loads: Sequence[str] = ("PLAIN",), stores: Sequence[str] = ("PLAIN",)):
-        """The (radix, inverse, load, store) kernels a transform uses: ``loads`` on its first
-        pass, ``stores`` on its last (every other pass plain)."""
+    def variants(self, inverse: bool, loads: Sequence[str] = ("PLAIN",), stores: Sequence[str] = ("PLAIN",),
+                 layout: str = "COLS"):
+        """The (radix, inverse, load, store, layout) kernels a transform uses: ``loads`` on its
+        first pass, ``stores`` on its last (every other pass plain)."""
         last = len(self.passes) - 1
         out = set()
-        for i, (r, _, _) in enumerate(self.passes):
+        for i, (r, _, _) in enumerate(self.passes if layout == "COLS" else self.passes[::-1]):
             for lm in loads if i == 0 else ("PLAIN",):
                 for sm in stores if i == last else ("PLAIN",):
-                    out.add((r, inverse, lm, sm))
+                    out.add((r, inverse, lm, sm, layout))
         return out
 
     def run(self, queue, src, a, b, batch: int, columns: int, inverse: bool = False, *,
             tau: float | None = None, load_filter=None, final=None, store_filter=None,
-            accumulate: bool = False, kernels: dict | None = None, ranges=None):
+            accumulate: bool = False, kernels: dict | None = None, ranges=None, layout: str = "COLS"):
         """Transform src through a and b (ping-pong; b may be src); returns the result buffer.
 
         Fusions: ``tau`` thresholds the first load, ``load_filter=(buf, offset)`` multiplies
@@ -177,16 +183,16 @@ class AxisFFT:
         combination is its own compiled kernel; ``kernels`` (from :func:`stockham_kernels`)
         are used where they have it, the others built on their own.  ``ranges``: transform
         only these ``(start, count)`` column ranges (the others are neither read nor written).
+        ``layout="LINES"``: the arrays are (batch, columns, N), transformed along their
+        contiguous lines (``columns`` is then the number of lines).
         """
         limit = min(256, queue.device.max_work_group_size)
-        launches = []
-        for start, count in ranges if ranges is not None else ((0, columns),):
-            width = _local_columns(count, limit)
-            launches.append((np.int32(start), count, width))
+        launches = [(np.int32(start), count) for start, count in (ranges if ranges is not None else ((0, columns),))]
         real = self.real.type
         cur_in, targets = src, (a, b)
         last = len(self.passes) - 1
-        for i, (r, ns, off) in enumerate(self.passes):
+        # LINES passes are the transposed (decimation-in-frequency) passes: reverse order
+        for i, (r, ns, off) in enumerate(self.passes if layout == "COLS" else self.passes[::-1]):
             lmode, lbuf, loff = "PLAIN", self._dummy, 0
             if i == 0 and tau is not None:
                 lmode = "THRESHOLD"
@@ -199,16 +205,27 @@ class AxisFFT:
                 if store_filter is not None:
                     smode = "ACCUMULATE" if accumulate else "FILTER"
                     sbuf, soff = store_filter
-            variant = (r, inverse, lmode, smode)
+            variant = (r, inverse, lmode, smode, layout)
             kernel = kernels.get(variant) if kernels else None
             if kernel is None:
                 kernel = stockham_kernel(self.context, self.real, *variant)
-            for start, count, width in launches:
-                # a narrow range gets several butterflies per work-group: PoCL's cost per
-                # group is fixed, a group of 16 x 1 work-items is mostly overhead
-                local = (width, _local_columns(self.n // r, max(1, limit // width)), 1) if width else None
+            butterflies = self.n // r
+            for start, count in launches:
+                local: tuple[int, int, int] | None
+                if layout == "LINES":
+                    # work-groups of up to 64 butterflies (PoCL vectorises along them) times
+                    # as many lines as fill the limit
+                    across = largest_divisor(butterflies, min(64, limit)) or 1
+                    local = (across, largest_divisor(count, max(1, limit // across)) or 1, 1)
+                    shape = (butterflies, count, batch)
+                else:
+                    # a narrow range gets several butterflies per work-group: PoCL's cost per
+                    # group is fixed, a group of 16 x 1 work-items is mostly overhead
+                    width = largest_divisor(count, limit)
+                    local = (width, largest_divisor(butterflies, max(1, limit // width)) or 1, 1) if width else None
+                    shape = (count, butterflies, batch)
                 kernel(
-                    queue, (count, self.n // r, batch), local, cur_in, dst, self.twiddles,
+                    queue, shape, local, cur_in, dst, self.twiddles,
                     np.int32(self.n), np.int32(columns), start, np.int32(ns), np.int32(off), real(tau or 0.0),
                     lbuf, np.int64(loff), sbuf, np.int64(soff),
                 )
@@ -329,17 +346,23 @@ def transpose_planes(queue, context, dtype, src, dst, planes: int, rows: int, co
             kernel(queue, (-(-nc // side) * side, -(-nr // side) * side, planes), (side, side, 1), src, dst,
                    np.int32(rows), np.int32(cols), global_offset=(c0, r0, 0))
         else:  # work-items (r, c); a group may not reach past the range (its neighbours are not valid)
-            lr = (_local_columns(nr, side) or 1) if row_ranges is not None else side
-            lc = (_local_columns(nc, side) or 1) if col_ranges is not None else side
+            lr = (largest_divisor(nr, side) or 1) if row_ranges is not None else side
+            lc = (largest_divisor(nc, side) or 1) if col_ranges is not None else side
             kernel(queue, (-(-nr // lr) * lr, -(-nc // lc) * lc, planes), (lr, lc, 1), src, dst,
                    np.int32(rows), np.int32(cols), global_offset=(r0, c0, 0))
 
 
-def zero_rows(queue, context, dtype, buf, planes: int, rows: int, cols: int, ranges) -> None:
-    """Set the rows in ``ranges`` ((start, count)) of real planes (planes, rows, cols) to zero."""
-    kernel = get_kernel(context, "transpose.cl", dtype, "zero_rows", (f"TILE={TILE}",))
+def zero_ranges(queue, context, dtype, buf, planes: int, rows: int, cols: int, ranges, axis: int = 0) -> None:
+    """Set the rows (``axis=0``) or columns (``axis=1``) in ``ranges`` ((start, count)) of real
+    planes (planes, rows, cols) to zero."""
+    kernel = get_kernel(context, "transpose.cl", dtype, "zero_block", (f"TILE={TILE}",))
     for start, count in ranges:
-        kernel(queue, (cols, count, planes), None, buf, np.int32(rows), np.int32(cols), global_offset=(0, start, 0))
+        if axis == 0:
+            kernel(queue, (cols, count, planes), None, buf, np.int32(rows), np.int32(cols),
+                   global_offset=(0, start, 0))
+        else:
+            kernel(queue, (count, rows, planes), None, buf, np.int32(rows), np.int32(cols),
+                   global_offset=(start, 0, 0))
 
 
 #: granularity of pruned column ranges: whole blocks of 16 columns keep PoCL's work-groups
@@ -385,17 +408,32 @@ def column_ranges(nonzero: np.ndarray, align: int = PRUNE_ALIGN) -> tuple[tuple[
     return tuple((lo, hi - lo) for lo, hi in ranges)
 
 
+#: where the planes of a pair transform's spatial side lie: "HW" (rows of W contiguous
+#: samples, as the EPIs come) or "WH" (t contiguous: the solver's layout on the Stockham
+#: passes, so neither direction needs a transpose)
+SPATIAL_LAYOUTS = ("HW", "WH")
+
+
 class PairFFT2D:
     """2-D complex transforms of planar (P, 2, H, W) arrays = pairs of real (H, W) EPIs.
 
     forward: (P, 2, H, W) -> spectrum in transposed layout (P, 2, W, H), unnormalised;
     inverse: transposed spectrum -> (P, 2, H, W), unnormalised (a factor H W; callers fold
     1 / (H W) into their filters).  Filters are real planes (W, H) in the spectrum layout.
+
+    ``spatial="WH"``: the spatial planes are (P, 2, W, H) too, so the transform along t runs
+    on contiguous lines (LINES passes) and the one along x down columns, with no transpose
+    either way: two memory passes fewer per 2-D transform than "HW", which transposes
+    between the axes (on PoCL, 256 x 640 pairs: 2.2-2.4 ms against 3.4-4.1 ms for the
+    transform along t; ``python bench/solver.py``).  Passes only (not the fused GPU path).
     """
 
     def __init__(self, context, shape: Sequence[int], dtype, fused: bool | None = None,
-                 max_radix: int | None = None):
+                 max_radix: int | None = None, spatial: str = "HW"):
+        if spatial not in SPATIAL_LAYOUTS:
+            raise ValueError(f"spatial layout must be one of {SPATIAL_LAYOUTS}, got {spatial!r}")
         self.context = context
+        self.spatial = spatial
         self.h, self.w = int(shape[0]), int(shape[1])
         self.real = real_dtype(dtype)
         if max_radix is None:  # the device's default (CPU_MAX_RADIX on CPUs)
@@ -415,13 +453,17 @@ class PairFFT2D:
         self.fused = self.fused_t is not None and self.fused_x is not None
         if fused and not self.fused:
             raise ValueError(f"no fused FFT tile fits the device's local memory for {self.h} x {self.w}")
+        if self.fused and spatial == "WH":
+            raise ValueError("the fused FFT path takes spatial planes (H, W) only")
         # the Stockham passes the solver drives (thresholded forward, filtered inverse,
         # accumulating last store), all in one program built now
         self.kernels: dict = {}
         if not self.fused:
-            variants = (self.along_t.variants(False, ("PLAIN", "THRESHOLD"))
+            t_layout = "LINES" if spatial == "WH" else "COLS"
+            variants = (self.along_t.variants(False, ("PLAIN", "THRESHOLD"), layout=t_layout)
                         | self.along_x.variants(False, stores=("PLAIN", "FILTER", "ACCUMULATE"))
-                        | self.along_x.variants(True, ("PLAIN", "FILTER")) | self.along_t.variants(True))
+                        | self.along_x.variants(True, ("PLAIN", "FILTER"))
+                        | self.along_t.variants(True, layout=t_layout))
             self.kernels = stockham_kernels(context, self.real, variants)
 
     @property
@@ -439,6 +481,12 @@ class PairFFT2D:
             self.fused_t.run(queue, x, work, pairs, self.w, tau=tau, transpose_out=True)
             return self.fused_x.run(queue, work, out if out is not None else x, pairs, self.h,
                                     store_filter=store_filter, accumulate=accumulate)
+        if self.spatial == "WH":
+            r1 = self.along_t.run(queue, x, work, x, pairs, self.w, tau=tau, kernels=self.kernels, layout="LINES")
+            other = work if r1 is x else x
+            return self.along_x.run(queue, r1, other, r1, pairs, self.h, final=out, store_filter=store_filter,
+                                    accumulate=accumulate, kernels=self.kernels,
+                                    ranges=support.ranges if support else None)
         r1 = self.along_t.run(queue, x, work, x, pairs, self.w, tau=tau, kernels=self.kernels)
         other = work if r1 is x else x
         transpose_planes(queue, self.context, self.real, r1, other, 2 * pairs, self.h, self.w,
@@ -460,21 +508,29 @@ class PairFFT2D:
         r1 = self.along_x.run(queue, spectrum, work_a, work_b, pairs, self.h, inverse=True, load_filter=load_filter,
                               kernels=self.kernels, ranges=support.ranges if support else None)
         other = work_b if r1 is work_a else work_a
+        if self.spatial == "WH":
+            if support:  # the skipped columns' transforms are zero
+                zero_ranges(queue, self.context, self.real, r1, 2 * pairs, self.w, self.h, support.skipped, axis=1)
+            return self.along_t.run(queue, r1, other, r1, pairs, self.w, inverse=True, kernels=self.kernels,
+                                    layout="LINES")
         transpose_planes(queue, self.context, self.real, r1, other, 2 * pairs, self.w, self.h,
                          col_ranges=support.ranges if support else None)
         if support:  # the skipped columns' transforms are zero
-            zero_rows(queue, self.context, self.real, other, 2 * pairs, self.h, self.w, support.skipped)
+            zero_ranges(queue, self.context, self.real, other, 2 * pairs, self.h, self.w, support.skipped)
         return self.along_t.run(queue, other, r1, other, pairs, self.w, inverse=True, kernels=self.kernels)
 
 
-def pair_plan(context, shape, dtype, fused: bool | None = None, max_radix: int | None = None) -> PairFFT2D:
-    """Cached :class:`PairFFT2D` per (context, shape, precision, kernel choice, radix limit)."""
-    return _pair_plan(context, int(shape[0]), int(shape[1]), real_dtype(dtype).str, fused, max_radix)
+def pair_plan(context, shape, dtype, fused: bool | None = None, max_radix: int | None = None,
+              spatial: str = "HW") -> PairFFT2D:
+    """Cached :class:`PairFFT2D` per (context, shape, precision, kernel choice, radix limit,
+    spatial layout)."""
+    return _pair_plan(context, int(shape[0]), int(shape[1]), real_dtype(dtype).str, fused, max_radix, spatial)
 
 
 @context_cached(maxsize=32)
-def _pair_plan(context, h: int, w: int, real: str, fused: bool | None, max_radix: int | None) -> PairFFT2D:
-    return PairFFT2D(context, (h, w), real, fused, max_radix)
+def _pair_plan(context, h: int, w: int, real: str, fused: bool | None, max_radix: int | None,
+               spatial: str) -> PairFFT2D:
+    return PairFFT2D(context, (h, w), real, fused, max_radix, spatial)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -23,7 +23,7 @@ from .cache import context_cached
 __all__ = [
     "TILE", "BLOCK", "REDUCTION_WG", "kernel_source", "get_program", "get_kernel", "stockham_kernel",
     "stockham_kernels",
-    "radix_defines", "real_dtype", "complex_dtype", "LOAD_MODES", "STORE_MODES",
+    "radix_defines", "real_dtype", "complex_dtype", "LOAD_MODES", "STORE_MODES", "LAYOUTS",
 ]
 
 TILE = 16  # side of the local-memory transpose tile (GPUs)
@@ -32,6 +32,9 @@ REDUCTION_WG = 64  # work-group of the DORE reductions (a power of two)
 
 LOAD_MODES = ("PLAIN", "THRESHOLD", "FILTER")
 STORE_MODES = ("PLAIN", "FILTER", "ACCUMULATE")
+#: how a pass walks memory (kernels/fft.cl): down columns of (N, C) planes, or along the
+#: contiguous lines of (C, N) planes (no transpose for the axis that is contiguous)
+LAYOUTS = ("COLS", "LINES")
 RADICES = HAND_WRITTEN + GENERATED_RADICES
 
 
@@ -112,13 +115,13 @@ def get_kernel(context, name: str, dtype, kernel: str, defines: tuple = (), pref
     return _kernel(context, name, real_dtype(dtype).str, kernel, tuple(defines), prefix)
 
 
-def _check_variant(radix: int, load: str, store: str) -> None:
-    if radix not in RADICES or load not in LOAD_MODES or store not in STORE_MODES:
-        raise ValueError(f"no Stockham pass for radix {radix}, load {load}, store {store}")
+def _check_variant(radix: int, load: str, store: str, layout: str) -> None:
+    if radix not in RADICES or load not in LOAD_MODES or store not in STORE_MODES or layout not in LAYOUTS:
+        raise ValueError(f"no Stockham pass for radix {radix}, load {load}, store {store}, layout {layout}")
 
 
 def stockham_kernels(context, dtype, variants) -> dict:
-    """Kernels for a set of Stockham variants (radix, inverse, load, store), built as ONE
+    """Kernels for a set of Stockham variants (radix, inverse, load, store, layout), built as ONE
     program (``VARIANTS`` list): one PoCL build per plan instead of one per variant (0.2-0.8 s
     each on a cold cache, measured: 14 programs took 4.9 s in the demo)."""
     return _stockham_kernels(context, real_dtype(dtype).str, tuple(sorted(set(variants))))
@@ -129,18 +132,20 @@ def _stockham_kernels(context, real: str, variants: tuple) -> dict:
     import pyopencl as cl
 
     entries = []
-    for radix, inverse, load, store in variants:
-        _check_variant(radix, load, store)
-        entries.append((f"{radix}_{'inv' if inverse else 'fwd'}_{load}_{store}", radix, inverse, load, store))
+    for radix, inverse, load, store, layout in variants:
+        _check_variant(radix, load, store, layout)
+        name = f"{radix}_{'inv' if inverse else 'fwd'}_{load}_{store}_{layout}"
+        entries.append((name, radix, inverse, load, store, layout))
     prefix = "".join(radix_defines(r) for r in sorted({v[0] for v in variants}))
-    prefix += "#define VARIANTS " + " ".join(f"V({r}, {'inv' if i else 'fwd'}, {lm}, {sm})"
-                                             for _, r, i, lm, sm in entries) + "\n"
+    prefix += "#define VARIANTS " + " ".join(f"V({r}, {'inv' if i else 'fwd'}, {lm}, {sm}, {lay})"
+                                             for _, r, i, lm, sm, lay in entries) + "\n"
     program = get_program(context, "fft.cl", real, (), prefix)
-    return {(r, i, lm, sm): cl.Kernel(program, f"stockham_{name}") for name, r, i, lm, sm in entries}
+    return {tuple(entry[1:]): cl.Kernel(program, f"stockham_{entry[0]}") for entry in entries}
 
 
-def stockham_kernel(context, dtype, radix: int, inverse: bool, load: str = "PLAIN", store: str = "PLAIN"):
-    """The Stockham pass of one radix, direction and fusion pair (``kernels/fft.cl``), alone."""
-    _check_variant(radix, load, store)
-    defines = (f"RADIX={radix}", f"SIGN={1 if inverse else -1}", f"LM={load}", f"SM={store}")
+def stockham_kernel(context, dtype, radix: int, inverse: bool, load: str = "PLAIN", store: str = "PLAIN",
+                    layout: str = "COLS"):
+    """The Stockham pass of one radix, direction, fusion pair and layout (``kernels/fft.cl``), alone."""
+    _check_variant(radix, load, store, layout)
+    defines = (f"RADIX={radix}", f"SIGN={1 if inverse else -1}", f"LM={load}", f"SM={store}", f"LAYOUT={layout}")
     return get_kernel(context, "fft.cl", dtype, "stockham", defines, radix_defines(radix))

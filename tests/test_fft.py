@@ -81,22 +81,28 @@ def test_factorize_prefers_radix_8_merges_12_and_15_and_rejects_other_primes():
         factorize(14)
 
 
-@pytest.mark.parametrize("fused", [False, True], ids=["passes", "fused"])
-@pytest.mark.parametrize("shape", [(4, 24, 40), (2, 90, 60), (2, 64, 125), (2, 1, 8)],
+@pytest.mark.parametrize("fused,spatial", [(False, "HW"), (False, "WH"), (True, "HW")],
+                         ids=["passes", "passes-t-contiguous", "fused"])
+@pytest.mark.parametrize("shape", [(4, 24, 40), (2, 90, 60), (2, 64, 125), (2, 1, 8), (2, 96, 27)],
                          ids=lambda s: "x".join(map(str, s)))
-def test_both_kernel_paths_of_the_pair_transform(cl_queue, dtype, shape, fused):
-    """The multi-pass (CPU default) and the fused local-memory path (GPU default), with fusions."""
+def test_every_kernel_path_of_the_pair_transform(cl_queue, dtype, shape, fused, spatial):
+    """The multi-pass (CPU default), its transpose-free variant with spatial planes (W, H)
+    (the solver's on CPUs) and the fused local-memory path (GPU default), with fusions."""
     pyopencl = pytest.importorskip("pyopencl")
     from lfcl.fft import PairFFT2D
 
     b, h, w = shape
-    plan = PairFFT2D(cl_queue.context, (h, w), dtype, fused=fused)
+    plan = PairFFT2D(cl_queue.context, (h, w), dtype, fused=fused, spatial=spatial)
     assert plan.fused == fused
     rng = np.random.default_rng(3)
     x = rng.standard_normal(shape).astype(dtype)
     filt = rng.standard_normal((w, h)).astype(dtype)
+
+    def spatial_planes(a):  # (b, h, w) as the plan's spatial layout
+        return np.ascontiguousarray(a.transpose(0, 2, 1) if spatial == "WH" else a)
+
     mf = pyopencl.mem_flags
-    xd = pyopencl.Buffer(cl_queue.context, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=x)
+    xd = pyopencl.Buffer(cl_queue.context, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=spatial_planes(x))
     work = pyopencl.Buffer(cl_queue.context, mf.READ_WRITE, x.nbytes)
     out = pyopencl.Buffer(cl_queue.context, mf.READ_WRITE, x.nbytes)
     fb = pyopencl.Buffer(cl_queue.context, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=filt)
@@ -115,9 +121,16 @@ def test_both_kernel_paths_of_the_pair_transform(cl_queue, dtype, shape, fused):
     res = plan.inverse(cl_queue, spec, xd, work, b // 2, load_filter=(fb, 0))
     back = np.empty_like(x)
     pyopencl.enqueue_copy(cl_queue, back, res)
-    expect = np.fft.ifft2((ref * filt).transpose(0, 2, 1)) * h * w
-    bb = back.reshape(b // 2, 2, h, w)
+    expect = spatial_planes(np.fft.ifft2((ref * filt).transpose(0, 2, 1)) * h * w)
+    bb = back.reshape(b // 2, 2, *expect.shape[1:])
     assert _rel(bb[:, 0] + 1j * bb[:, 1], expect) < 10 * _bound(dtype, shape)
+
+
+def test_pair_transform_refuses_an_unknown_spatial_layout(cl_queue):
+    from lfcl.fft import PairFFT2D
+
+    with pytest.raises(ValueError, match="spatial layout must be one of"):
+        PairFFT2D(cl_queue.context, (8, 8), np.float32, spatial="TH")
 
 
 def test_fewest_passes_with_generated_radices():
