@@ -16,6 +16,10 @@ the shared machine hits them alike), and the ratios to FFTW (FFTW runs in the ca
 it has no queue latency: its single and streamed times are the same).  Program build and first-call
 planning are timed separately.  Ends with one JSON line of all figures.
 
+Also the solver's CPU layout (``lfcl_wh_streamed``): the same transform of planes stored
+(W, H) with no transpose (``PairFFT2D(spatial="WH")``: a 2-D FFT of the stored array in its
+natural layout), against FFTW on those (W, H) arrays (``fftw_wh``).
+
 ``--radices 0,64`` adds, side by side, the streamed transform with the fewest passes of
 radix up to each limit (generated composite butterflies, :mod:`lfcl.butterflies`; 0: the
 classic radix-8/4/2/12/15/5/3 plans; the CPU default is radix <= 16).
@@ -116,6 +120,17 @@ def main(argv=None) -> int:
                 "lfcl_rfft2": (lambda xd=xd: fft.rfft2(xd), queue.finish, 1),
                 "numpy": (lambda x=x: np.fft.rfft2(x), nothing, 1),
             }
+            # the solver's layout on CPUs: planes stored (W, H), no transpose (a 2-D FFT of the
+            # stored (W, H) array in its natural layout), against FFTW on the same arrays
+            plan_wh = fft.pair_plan(queue.context, (h, w), np.float32, spatial="WH")
+            xt = np.ascontiguousarray(x.transpose(0, 2, 1))
+            xtd = cla.to_device(queue, xt)
+            plan_wh.forward(queue, xtd.data, work.data, batch // 2, out=out.data)
+
+            def forward_wh(plan=plan_wh, xd=xtd, work=work, out=out, pairs=batch // 2):
+                plan.forward(queue, xd.data, work.data, pairs, out=out.data)
+
+            fns["lfcl_wh_streamed"] = (forward_wh, queue.finish, args.stream)
             for limit in (int(v) for v in args.radices.split(",") if v):
                 alt = fft.pair_plan(queue.context, (h, w), np.float32, max_radix=limit)
                 alt.forward(queue, xd.data, work.data, batch // 2, out=out.data)
@@ -136,17 +151,26 @@ def main(argv=None) -> int:
                 plan_fftw = pyfftw.FFTW(a, o, axes=(1, 2), flags=("FFTW_MEASURE",), threads=threads)
                 row["fftw_plan_s"] = round(time.perf_counter() - t0, 3)
                 fns["fftw"] = (plan_fftw, nothing, 1)
+                at = pyfftw.empty_aligned((batch, w, h), "float32")
+                at[:] = xt
+                ot = pyfftw.empty_aligned((batch, w, h // 2 + 1), "complex64")
+                fns["fftw_wh"] = (pyfftw.FFTW(at, ot, axes=(1, 2), flags=("FFTW_MEASURE",), threads=threads),
+                                  nothing, 1)
             for name, seconds in median_times(fns, args.repeat).items():
                 row[f"{name}_us"] = 1e6 / batch * seconds
             if "fftw_us" in row:
                 row["ratio_streamed_fftw"] = row["lfcl_streamed_us"] / row["fftw_us"]
                 row["ratio_single_fftw"] = row["lfcl_single_us"] / row["fftw_us"]
+                row["ratio_wh_fftw_wh"] = row["lfcl_wh_streamed_us"] / row["fftw_wh_us"]
             rows.append(row)
             nan = float("nan")
             print(f"{h:>4}x{w:<4} {batch:>5} | {row['lfcl_streamed_us']:8.0f} {row['lfcl_single_us']:8.0f} "
                   f"{row['lfcl_rfft2_us']:8.0f} {row['numpy_us']:8.0f} {row.get('scipy_us', nan):8.0f} "
                   f"{row.get('fftw_us', nan):8.0f} | {row.get('ratio_streamed_fftw', nan):13.2f} "
                   f"{row.get('ratio_single_fftw', nan):11.2f}  (first call {row['first_call_s']} s)")
+            print(f"          (W, H) planes, no transpose (the solver's): "
+                  f"streamed {row['lfcl_wh_streamed_us']:8.0f} us, "
+                  f"FFTW on (W, H) {row.get('fftw_wh_us', nan):8.0f} us: {row.get('ratio_wh_fftw_wh', nan):.2f}x")
             for key in [k for k in row if k.startswith("lfcl_streamed_r")]:
                 limit = key[len("lfcl_streamed_r"):-3]
                 print(f"          radix <= {limit} {row['radices_' + limit]}: streamed {row[key]:8.0f} us, "
