@@ -8,7 +8,8 @@ on each side (as a whole-image run has) and scores only the central window: with
 +-7 px and 4 input gaps content enters each EPI from outside the window over a quarter of
 its width.  The disparity range is parameters.cfg's (times the step between input views),
 both ways.  Reported per configuration and method:
-mean and min PSNR of the synthesised views (RGB, peak 255), seconds.
+mean and min PSNR of the synthesised views (RGB, peak 255), the mean over the views in an
+input row, in an input column and in neither, and seconds.
 
     python bench/grid.py [--window 96] [--context 0] [--every 2,4] [--orders rows,columns,mean] [--quality balanced]
 
@@ -37,15 +38,26 @@ DATA = ROOT.parent / "shared" / "data" / "hci_tower_4d"
 
 
 def score(out: np.ndarray, truth: np.ndarray, step: int) -> dict:
-    p = [psnr(out[i, j], truth[i, j]) for i in range(truth.shape[0]) for j in range(truth.shape[1])
-         if i % step or j % step]
-    return {"psnr_mean": float(np.mean(p)), "psnr_min": float(np.min(p))}
+    """Mean and min PSNR over the synthesised views, and the mean per kind of view: in an
+    input row (``psnr_in_rows``: a row pass made it when rows go first), in an input column,
+    and in neither (made from synthesised views in either order)."""
+    kinds: dict[str, list[float]] = {"in_rows": [], "in_columns": [], "in_neither": []}
+    for i in range(truth.shape[0]):
+        for j in range(truth.shape[1]):
+            if i % step or j % step:
+                kind = "in_rows" if i % step == 0 else "in_columns" if j % step == 0 else "in_neither"
+                kinds[kind].append(psnr(out[i, j], truth[i, j]))
+    p = [v for values in kinds.values() for v in values]
+    return {"psnr_mean": float(np.mean(p)), "psnr_min": float(np.min(p)),
+            **{f"psnr_{kind}": float(np.mean(values)) for kind, values in kinds.items()}}
 
 
 def report(results: list, s: dict, step: int, name: str, seconds: float) -> None:
     s.update(case=f"every {step}", method=name, seconds=round(seconds, 1))
     results.append(s)
-    print(f"  {name:34s} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB  {s['seconds']:7.1f} s", flush=True)
+    print(f"  {name:34s} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB  {s['seconds']:7.1f} s  (views in input "
+          f"rows {s['psnr_in_rows']:.2f}, in input columns {s['psnr_in_columns']:.2f}, "
+          f"in neither {s['psnr_in_neither']:.2f})", flush=True)
     (ROOT / "bench" / "out").mkdir(parents=True, exist_ok=True)
     (ROOT / "bench" / "out" / "grid.json").write_text(json.dumps(results, indent=1))
 
