@@ -148,11 +148,13 @@ def bytes_per_epi(shape, dtype, guided: bool = False) -> int:
 def solve_on_device(queue, data: np.ndarray, row_mask: np.ndarray, known_rows: np.ndarray,
                     spectra: FrameSpectra, options: SolverOptions | None = None, *,
                     precision: str = "float32", batch: int | None = None, callback=None,
-                    guide=None, pruned: bool = True) -> np.ndarray:
+                    guide=None, pruned: bool = True, spatial: str | None = None) -> np.ndarray:
     """Inpaint EPIs (B, H, W) with a per-row mask on an OpenCL queue; returns (B, H, W).
     ``guide=(values, weights)`` as in :func:`lfcl.reference.solve`; ``pruned=False`` runs
-    every column transform (the same result: for tests and the bench)."""
-    engine = _Engine(queue, spectra, options or SolverOptions(), precision, row_mask, known_rows, pruned)
+    every column transform and ``spatial`` picks the device layout ("HW" / "WH", None: the
+    device's; see ``_Engine``): the same result either way, for tests and the bench."""
+    engine = _Engine(queue, spectra, options or SolverOptions(), precision, row_mask, known_rows, pruned,
+                     spatial=spatial)
     return engine.solve(np.asarray(data), batch=batch, callback=callback, guide=guide)
 
 

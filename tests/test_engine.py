@@ -243,6 +243,33 @@ def test_pruned_transforms_reproduce_the_unpruned_path(cl_queue):
         assert np.abs(a - b).max() <= (1e-12 if precision == "float64" else 1e-6)
 
 
+@pytest.mark.parametrize("spatial", ["HW", "WH"], ids=["h-w-planes", "w-h-planes"])
+def test_both_device_layouts_reproduce_the_reference(cl_queue, epi_problem, spatial):
+    """EPIs on the device as (H, W) planes (transposes inside the 2-D transforms: the GPU
+    layout) or (W, H) (transpose-free LINES passes: the CPU default): guided, with the
+    iterates the callback sees, and pruned on the tight frame."""
+    data, mask, spectra, truth, plan, sl = epi_problem
+    rng = np.random.default_rng(5)
+    values = np.clip(truth + rng.normal(0, 0.05, truth.shape), 0, 1)[:3]
+    weights = rng.uniform(0, 1, truth.shape)[:3]
+    options = SolverOptions(iterations=6)
+    for precision in _precisions(cl_queue):
+        seen_ref: list = []
+        seen_dev: list = []
+        ref = solve(data[:3], mask, spectra, options, precision=precision, guide=(values, weights),
+                    callback=lambda i, f, seen=seen_ref: seen.append(np.array(f)))
+        dev = solve_on_device(cl_queue, data[:3], mask[:, 0], plan.known_rows, spectra, options, precision=precision,
+                              guide=(values, weights), spatial=spatial,
+                              callback=lambda i, f, seen=seen_dev: seen.append(f[:3]))
+        _assert_matches_reference(ref, dev, precision)
+        assert len(seen_dev) == len(seen_ref)
+        _assert_matches_reference(seen_ref[2], seen_dev[2], precision)
+    tdata, tmask, tspectra, tplan = _tight_problem(3)
+    a = solve_on_device(cl_queue, tdata, tmask[:, 0], tplan.known_rows, tspectra, options, spatial=spatial)
+    b = solve(tdata, tmask, tspectra, options)
+    _assert_matches_reference(b, a, "float32")
+
+
 def test_column_ranges_round_out_to_whole_blocks():
     from lfcl.fft import ColumnSupport, column_ranges
 
