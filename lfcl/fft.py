@@ -425,7 +425,7 @@ class PairFFT2D:
     on contiguous lines (LINES passes) and the one along x down columns, with no transpose
     either way: two memory passes fewer per 2-D transform than "HW", which transposes
     between the axes (on PoCL, 256 x 640 pairs: 2.2-2.4 ms against 3.4-4.1 ms for the
-    transform along t; ``python bench/solver.py``).  Passes only (not the fused GPU path).
+    transform along t; ``python bench/solver.py``).  Passes only, on GPUs too (not the fused path).
     """
 
     def __init__(self, context, shape: Sequence[int], dtype, fused: bool | None = None,
@@ -445,16 +445,16 @@ class PairFFT2D:
         # default only on GPUs (see fused_tile), fused=True forces it (tests), False never
         self.fused_t: FusedAxisFFT | None = None
         self.fused_x: FusedAxisFFT | None = None
-        if fused is None:
-            fused = None if prefers_fused(context.devices[0]) else False
+        if fused and spatial == "WH":
+            raise ValueError("the fused FFT path takes spatial planes (H, W) only")
+        if fused is None:  # "WH" planes always take the passes (on a GPU too: bench/fft.py)
+            fused = None if prefers_fused(context.devices[0]) and spatial == "HW" else False
         if fused is not False:
             self.fused_t = fused_plan(context, self.h, dtype)
             self.fused_x = fused_plan(context, self.w, dtype)
         self.fused = self.fused_t is not None and self.fused_x is not None
         if fused and not self.fused:
             raise ValueError(f"no fused FFT tile fits the device's local memory for {self.h} x {self.w}")
-        if self.fused and spatial == "WH":
-            raise ValueError("the fused FFT path takes spatial planes (H, W) only")
         # the Stockham passes the solver drives (thresholded forward, filtered inverse,
         # accumulating last store), all in one program built now
         self.kernels: dict = {}

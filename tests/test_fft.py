@@ -126,11 +126,14 @@ def test_every_kernel_path_of_the_pair_transform(cl_queue, dtype, shape, fused, 
     assert _rel(bb[:, 0] + 1j * bb[:, 1], expect) < 10 * _bound(dtype, shape)
 
 
-def test_pair_transform_refuses_an_unknown_spatial_layout(cl_queue):
+def test_pair_transform_spatial_layouts_and_the_fused_path(cl_queue):
     from lfcl.fft import PairFFT2D
 
     with pytest.raises(ValueError, match="spatial layout must be one of"):
         PairFFT2D(cl_queue.context, (8, 8), np.float32, spatial="TH")
+    with pytest.raises(ValueError, match="fused FFT path takes spatial planes"):
+        PairFFT2D(cl_queue.context, (8, 8), np.float32, fused=True, spatial="WH")
+    assert not PairFFT2D(cl_queue.context, (8, 8), np.float32, spatial="WH").fused
 
 
 def test_fewest_passes_with_generated_radices():
