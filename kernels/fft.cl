@@ -37,12 +37,10 @@
                        __global const real_t *restrict lfilt, const long lfoff,                  \
                        __global const real_t *restrict sfilt, const long sfoff)                  \
     {                                                                                            \
-        const int c = col0 + CAT(LINE_ID_, L);                                                   \
-        const int j = CAT(BUTTERFLY_ID_, L);                                                     \
         const size_t plane = (size_t)N * (size_t)C;                                              \
         const size_t base = (size_t)get_global_id(2) * 2 * plane;                                \
         const int stride = N / R;                                                                \
-        CAT(SPLIT_, L)                                                                           \
+        CAT(IDS_, L)                                                                             \
         const int idx = group * Ns * R + k;                                                      \
         CAT(REP, R)(LOAD_ONE, LM, L)                                                             \
         if (CAT(TWIDDLE_FIRST_, L) && Ns > 1) {                                                  \
@@ -74,15 +72,40 @@
         CAT(STORE_, SM)(v##t##r, v##t##i, e);                                                    \
     }
 
-/* COLS: the transform runs down columns (element n of column c at n C + c), neighbouring
- * work-items take neighbouring columns; LINES: along contiguous lines (element n of line c
- * at c N + n), neighbouring work-items take neighbouring butterflies, so no transpose. */
-#define LINE_ID_COLS get_global_id(0)
-#define BUTTERFLY_ID_COLS get_global_id(1)
+/* Work-item ids -> line (column) c, butterfly j = group Ns + k.
+ * COLS: the transform runs down columns (element n of column c at n C + c), neighbouring
+ * work-items take neighbouring columns; j is the same across a vector of work-items, so its
+ * division is scalar.
+ * LINES: along contiguous lines (element n of line c at c N + n), neighbouring work-items
+ * take neighbouring butterflies j; PoCL would run a vector's integer divisions one by one,
+ * so the quotient comes from a float multiply, exact for j < 2^22: (j + 1/2) / Ns is at
+ * least 1 / (2 Ns) away from an integer, the rounding error below (j / Ns) 2^-23.
+ * LINESK: the same layout for passes with Ns >= the vector width: neighbouring work-items
+ * take neighbouring k (dimension 1 runs over line x group), so the loads idx + t Ns are
+ * visibly contiguous too, not gathers (LINES: idx is not affine in the work-item id).  On
+ * PoCL a LINESK pass ran 0.45-0.55x a LINES pass's time (512 x 512: 0.7 against 1.4-1.6 ms),
+ * as fast as a COLS pass; the pass with Ns = 1 stays LINES (its loads stride R; mapping it
+ * with group = j, so that they are affine, did not change its time). */
+#define IDS_COLS                                                                                 \
+    const int c = col0 + get_global_id(0);                                                       \
+    const int j = get_global_id(1);                                                              \
+    const int group = j / Ns;                                                                    \
+    const int k = j - group * Ns;
+#define IDS_LINES                                                                                \
+    const int c = col0 + get_global_id(1);                                                       \
+    const int j = get_global_id(0);                                                              \
+    const int group = (int)(((float)j + 0.5f) * (1.0f / (float)Ns));                             \
+    const int k = j - group * Ns;
+#define IDS_LINESK                                                                               \
+    const int groups_ = stride / Ns;                                                             \
+    const int line_ = get_global_id(1) / groups_;                                                \
+    const int c = col0 + line_;                                                                  \
+    const int group = get_global_id(1) - line_ * groups_;                                        \
+    const int k = get_global_id(0);                                                              \
+    const int j = group * Ns + k;
 #define ELEMENT_COLS(n) ((size_t)(n) * C + c)
-#define LINE_ID_LINES get_global_id(1)
-#define BUTTERFLY_ID_LINES get_global_id(0)
 #define ELEMENT_LINES(n) ((size_t)c * N + (n))
+#define ELEMENT_LINESK ELEMENT_LINES
 
 /* COLS passes are the decimation-in-time Stockham pass (host order Ns = 1, R1, R1 R2, ...):
  * load j + t N / R, twiddle, butterfly, store idx + t Ns.  LINES passes are its transpose
@@ -96,17 +119,9 @@
 #define FROM_LINES(t) (idx + (t) * Ns)
 #define TO_LINES(t) (j + (t) * stride)
 #define TWIDDLE_FIRST_LINES 0
-
-/* j = group Ns + k.  COLS: j is the same across a vector of work-items, a scalar division;
- * LINES: it differs per work-item, and PoCL would run a vector's integer divisions one by
- * one, so the quotient comes from a float multiply, exact for j < 2^22: (j + 1/2) / Ns is at
- * least 1 / (2 Ns) away from an integer, the rounding error below (j / Ns) 2^-23. */
-#define SPLIT_COLS                                                                               \
-    const int group = j / Ns;                                                                    \
-    const int k = j - group * Ns;
-#define SPLIT_LINES                                                                              \
-    const int group = (int)(((float)j + 0.5f) * (1.0f / (float)Ns));                             \
-    const int k = j - group * Ns;
+#define FROM_LINESK FROM_LINES
+#define TO_LINESK TO_LINES
+#define TWIDDLE_FIRST_LINESK 0
 
 #define SIGN_fwd -1
 #define SIGN_inv 1

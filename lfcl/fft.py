@@ -118,6 +118,17 @@ def _fewest_passes(n: int, max_radix: int) -> tuple[int, ...]:
 CPU_MAX_RADIX = 16
 
 
+#: LINES passes with Ns at least this run as LINESK (kernels/fft.cl): work-items along k,
+#: whose loads are then contiguous vectors; below it a group has too few k to fill one
+LINESK_MIN_NS = 8
+
+
+def pass_layout(layout: str, ns: int) -> str:
+    """The kernel layout of one pass: a LINES transform's passes with Ns >= LINESK_MIN_NS
+    run as LINESK."""
+    return "LINESK" if layout == "LINES" and ns >= LINESK_MIN_NS else layout
+
+
 @functools.lru_cache(maxsize=1024)  # called per pass and launch on the solver's hot path
 def largest_divisor(c: int, limit: int = 256) -> int | None:
     """Largest divisor of c not above limit (work-group sides: a launch's global size must be
@@ -166,10 +177,10 @@ class AxisFFT:
         first pass, ``stores`` on its last (every other pass plain)."""
         last = len(self.passes) - 1
         out = set()
-        for i, (r, _, _) in enumerate(self.passes if layout == "COLS" else self.passes[::-1]):
+        for i, (r, ns, _) in enumerate(self.passes if layout == "COLS" else self.passes[::-1]):
             for lm in loads if i == 0 else ("PLAIN",):
                 for sm in stores if i == last else ("PLAIN",):
-                    out.add((r, inverse, lm, sm, layout))
+                    out.add((r, inverse, lm, sm, pass_layout(layout, ns)))
         return out
 
     def run(self, queue, src, a, b, batch: int, columns: int, inverse: bool = False, *,
@@ -205,14 +216,19 @@ class AxisFFT:
                 if store_filter is not None:
                     smode = "ACCUMULATE" if accumulate else "FILTER"
                     sbuf, soff = store_filter
-            variant = (r, inverse, lmode, smode, layout)
+            variant = (r, inverse, lmode, smode, pass_layout(layout, ns))
             kernel = kernels.get(variant) if kernels else None
             if kernel is None:
                 kernel = stockham_kernel(self.context, self.real, *variant)
             butterflies = self.n // r
             for start, count in launches:
                 local: tuple[int, int, int] | None
-                if layout == "LINES":
+                if variant[4] == "LINESK":  # work-items (k, line x group, transform)
+                    across = largest_divisor(ns, min(64, limit)) or 1
+                    rows = count * (butterflies // ns)
+                    local = (across, largest_divisor(rows, max(1, limit // across)) or 1, 1)
+                    shape = (ns, rows, batch)
+                elif layout == "LINES":
                     # work-groups of up to 64 butterflies (PoCL vectorises along them) times
                     # as many lines as fill the limit
                     across = largest_divisor(butterflies, min(64, limit)) or 1
@@ -424,8 +440,9 @@ class PairFFT2D:
     ``spatial="WH"``: the spatial planes are (P, 2, W, H) too, so the transform along t runs
     on contiguous lines (LINES passes) and the one along x down columns, with no transpose
     either way: two memory passes fewer per 2-D transform than "HW", which transposes
-    between the axes (on PoCL, 256 x 640 pairs: 2.2-2.4 ms against 3.4-4.1 ms for the
-    transform along t; ``python bench/solver.py``).  Passes only, on GPUs too (not the fused path).
+    between the axes (on PoCL, 8 pairs of 256 x 640: 1.4-1.5 ms against 2.6-2.8 ms for the
+    transform along t and its transpose; 512 x 512: 2.8 against 5.4; ``python bench/solver.py
+    --transposing`` times the whole solver both ways).  Passes only, on GPUs too (not the fused path).
     """
 
     def __init__(self, context, shape: Sequence[int], dtype, fused: bool | None = None,

@@ -33,8 +33,10 @@ REDUCTION_WG = 64  # work-group of the DORE reductions (a power of two)
 LOAD_MODES = ("PLAIN", "THRESHOLD", "FILTER")
 STORE_MODES = ("PLAIN", "FILTER", "ACCUMULATE")
 #: how a pass walks memory (kernels/fft.cl): down columns of (N, C) planes, or along the
-#: contiguous lines of (C, N) planes (no transpose for the axis that is contiguous)
-LAYOUTS = ("COLS", "LINES")
+#: contiguous lines of (C, N) planes (no transpose for the axis that is contiguous), with
+#: neighbouring work-items on neighbouring butterflies (LINES) or, where Ns is at least a
+#: vector, on neighbouring k of one group (LINESK)
+LAYOUTS = ("COLS", "LINES", "LINESK")
 RADICES = HAND_WRITTEN + GENERATED_RADICES
 
 
