@@ -14,6 +14,10 @@ DORE inner products are work-group reductions over the known rows only, and the
 relaxation, the next data step and the history update are one pointwise kernel; nothing
 returns to the host until the batch is done.  Filter spectra are uploaded once per EPI size
 (pre-scaled so that the unnormalised inverse transforms come out right).
+
+Layout: on the Stockham passes (CPUs) the EPIs are (W, H) planes on the device, so neither
+transform direction transposes (lfcl.fft.PairFFT2D, spatial "WH"; the pointwise kernels
+take -D T_CONTIGUOUS); the fused GPU path keeps (H, W).  The host always sees (B, H, W).
 """
 
 from __future__ import annotations
