@@ -19,7 +19,8 @@
  * (2, 3, 4, 5, 8, 12, 15 and the generated composites; 1: the fusions alone), a direction
  * (fwd: sign -1, inv: +1), a first-load mode LM (PLAIN, THRESHOLD at tau, FILTER: times a
  * filter plane), a last-store mode SM (PLAIN, FILTER: times a filter plane, ACCUMULATE:
- * acc += v * filter) and a layout L (COLS, LINES).  Either
+ * acc += v * filter) and a layout L (COLS, LINES, LINESK: below; the host picks LINESK for
+ * a LINES transform's passes with Ns >= 8, lfcl.fft.pass_layout).  Either
  *   VARIANTS = V(R, DIR, LM, SM, L) V(...) ...  (put first by the host)
  *     -> kernels stockham_R_DIR_LM_SM_L, one program for a whole plan, or
  *   -D RADIX=R -D SIGN=-1|1 -D LM=... -D SM=... -D LAYOUT=L  -> one kernel "stockham".

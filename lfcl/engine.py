@@ -360,7 +360,7 @@ class _Engine:
     def fetch(self, b: int) -> np.ndarray:
         ws = self._workspace
         assert ws is not None
-        return self._from_device(self._result, b, ws.work[1] if self._result is ws.work[0] else ws.work[0])
+        return self._from_device(self._result, b, ws.work[0])  # the result is one of ws.f
 
 
 class OpenCLSolver:

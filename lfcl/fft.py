@@ -171,13 +171,18 @@ class AxisFFT:
         self.twiddles = cl.Buffer(context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=table)
         self._dummy = cl.Buffer(context, cl.mem_flags.READ_ONLY, 16)
 
+    def ordered_passes(self, layout: str) -> list[tuple[int, int, int]]:
+        """(radix, Ns, twiddle offset) in the order a transform of this layout runs them:
+        LINES passes are the transposed (decimation-in-frequency) passes, in reverse order."""
+        return self.passes if layout == "COLS" else self.passes[::-1]
+
     def variants(self, inverse: bool, loads: Sequence[str] = ("PLAIN",), stores: Sequence[str] = ("PLAIN",),
                  layout: str = "COLS"):
         """The (radix, inverse, load, store, layout) kernels a transform uses: ``loads`` on its
         first pass, ``stores`` on its last (every other pass plain)."""
         last = len(self.passes) - 1
         out = set()
-        for i, (r, ns, _) in enumerate(self.passes if layout == "COLS" else self.passes[::-1]):
+        for i, (r, ns, _) in enumerate(self.ordered_passes(layout)):
             for lm in loads if i == 0 else ("PLAIN",):
                 for sm in stores if i == last else ("PLAIN",):
                     out.add((r, inverse, lm, sm, pass_layout(layout, ns)))
@@ -202,8 +207,7 @@ class AxisFFT:
         real = self.real.type
         cur_in, targets = src, (a, b)
         last = len(self.passes) - 1
-        # LINES passes are the transposed (decimation-in-frequency) passes: reverse order
-        for i, (r, ns, off) in enumerate(self.passes if layout == "COLS" else self.passes[::-1]):
+        for i, (r, ns, off) in enumerate(self.ordered_passes(layout)):
             lmode, lbuf, loff = "PLAIN", self._dummy, 0
             if i == 0 and tau is not None:
                 lmode = "THRESHOLD"
