@@ -72,6 +72,10 @@ POINTS = {
     # balanced before its frames were fitted per band (2026-12): one frame for the scene's range
     "balanced scene frame": dict(quality="balanced", maps="estimated", frame_fit="scene"),
     "fast band frames": dict(quality="fast", maps="estimated", frame_fit="band"),
+    # frames fitted per window along x within each band (lfcl.windowframes)
+    "balanced window frames": dict(quality="balanced", maps="estimated", frame_fit="window"),
+    "fast window frames": dict(quality="fast", maps="estimated", frame_fit="window"),
+    "best window frames": dict(quality="best", maps="estimated", frame_fit="window"),
     "best band frames": dict(quality="best", maps="estimated", frame_fit="band"),
     "best scene frame": dict(quality="best", maps="estimated", frame_fit="scene"),
     # views from a lenslet camera (lfcl.lenslet, opt-in): only on LENSLET_SCENES

@@ -141,13 +141,14 @@ def solver_options(settings: Options) -> SolverOptions:
                          init=settings.init)
 
 
-def resolve_plan(n: int, width: int, rate: int, drange: tuple[float, float], settings: Options, guided: bool
-                 ) -> tuple[EPIPlan, Options, str | None]:
+def resolve_plan(n: int, width: int, rate: int, drange: tuple[float, float], settings: Options, guided: bool,
+                 min_width: int | None = None) -> tuple[EPIPlan, Options, str | None]:
     """The EPI plan for the range, and the settings with the preset's choices filled in
     (iterations, first threshold, shear, frame and frame fit; guide "dibr" or "none").  The third value is the
     preset that set the iterations (None when they were given)."""
     plan = plan_epis(n, width, rate, drange[0], drange[1], scales=settings.scales, dense_step=settings.dense_step,
-                     fft_size=settings.fft_size, min_height=settings.min_height, shear=settings.shear or "lanczos6")
+                     fft_size=settings.fft_size, min_height=settings.min_height, min_width=min_width,
+                     shear=settings.shear or "lanczos6")
     explicit = settings.iterations is not None
     chosen = preset(settings.quality, settings.method, plan.scales, guided)
     settings = settings.replace(
@@ -177,6 +178,45 @@ def build_row_pass(plan: EPIPlan, settings: Options, *, channels: int, guided: b
     return RowPass(plan, spectra, solver, channels=channels, guide=settings.guide_options if guided else None,
                    luma_only=settings.luma_only, chroma_solver=chroma_solver,
                    data_range=data_range if data_range is not None else 1.0, sigma=sigma, lenslet=settings.lenslet)
+
+
+def fitted_frames(drange: tuple[float, float], scene_plan: tuple[EPIPlan, Options], n: int, width: int, rate: int,
+                  requested: Options, guided: bool, build, scene_pass=None):
+    """The chooser of each band's row pass for ``frame_fit`` "band" (:class:`lfcl.bandframes.BandFrames`)
+    or "window" (:class:`lfcl.windowframes.WindowFrames`); ``requested``: the caller's settings
+    before the preset filled them in (each band's or window's own J picks its preset values)."""
+    from .bandframes import BandFrames
+
+    def fit(r: tuple[float, float]) -> tuple[EPIPlan, Options]:
+        plan, settings, _ = resolve_plan(n, width, rate, r, requested, guided)
+        return plan, settings
+
+    bands = BandFrames(drange, scene_plan, fit, build, scene_pass=scene_pass)
+    if scene_plan[1].frame_fit != "window":
+        return bands
+    from .shearlets import kernel_size
+    from .windowframes import WindowFrames, solver_key
+
+    reach = math.ceil(max(abs(drange[0]), abs(drange[1])) * (n - 1))  # the widest shear of a window in the scene
+
+    def fit_window(r: tuple[float, float], w: int) -> tuple[EPIPlan, Options]:
+        """A window's plan, its EPIs as wide as any window of its J needs (one size, spectra and solver per J)."""
+        plan, settings, _ = resolve_plan(n, w, rate, r, requested, guided)
+        plan, settings, _ = resolve_plan(n, w, rate, r, requested, guided,
+                                         min_width=w + reach + kernel_size(plan.scales) - 1)
+        return plan, settings
+
+    solvers: dict = {}  # windows of one EPI size and known rows share a solver: one per J, so a few
+
+    def build_window(plan: EPIPlan, settings: Options) -> RowPass:
+        key = solver_key(plan, settings)
+        if key not in solvers:
+            row_pass = build(plan, settings)
+            solvers[key] = row_pass.solver
+            return row_pass
+        return build(plan, settings, solvers[key])
+
+    return WindowFrames(bands, width, fit_window, build_window, window=scene_plan[1].frame_window)
 
 
 def check_luma_only(settings: Options, channels: int) -> None:
@@ -267,17 +307,14 @@ def reconstruct_with_info(
 
         sigma = consistency_sigma(floats, maps, settings.guide_options, data_range)
 
-    def build(plan_: EPIPlan, settings_: Options) -> RowPass:
+    def build(plan_: EPIPlan, settings_: Options, solver_=None) -> RowPass:
         return build_row_pass(plan_, settings_, channels=c, guided=guided, data_range=data_range, sigma=sigma,
-                              backend=backend, device=device)
+                              backend=backend, device=device, solver=solver_)
 
     row_pass: Any = build_row_pass(plan, settings, channels=c, guided=guided, data_range=data_range, sigma=sigma,
                                    backend=backend, device=device, solver=solver, spectra=spectra)
-    if settings.frame_fit == "band" and guided:
-        from .bandframes import BandFrames
-
-        row_pass = BandFrames(drange, (plan, settings), lambda r: resolve_plan(n, w, rate, r, requested, guided)[:2],
-                              build, scene_pass=row_pass)
+    if settings.frame_fit in ("band", "window") and guided:
+        row_pass = fitted_frames(drange, (plan, settings), n, w, rate, requested, guided, build, row_pass)
     out = np.empty((plan.output_views, h, w, c), dtype=arr.dtype)
     block_rows = settings.rows_per_block or _rows_per_block(plan, c, settings.memory_budget, solver.arrays_per_epi)
     block_rows = max(1, min(block_rows, h))

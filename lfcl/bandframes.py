@@ -86,7 +86,10 @@ class BandFrames:
     def for_band(self, maps: np.ndarray | None):
         if maps is None:
             raise ValueError("frames fitted per band need the band's disparity maps (the guided solve)")
-        plan, settings = self.fit_band(maps)
+        return self.for_band_plan(*self.fit_band(maps))
+
+    def for_band_plan(self, plan: EPIPlan, settings: Options):
+        """The row pass of a fitted plan (kept for the next bands that fit the same)."""
         key = plan_key(plan, settings)
         if key in self._passes:
             self._passes.move_to_end(key)

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .options import FFT_SIZES, FRAME_FITS, FRAMES, GUIDES, INITS, METHODS, PRECISIONS, SCHEDULES, SHEARS
+from .options import FFT_SIZES, FRAME_FITS, FRAME_WINDOW, FRAMES, GUIDES, INITS, METHODS, PRECISIONS, SCHEDULES, SHEARS
 from .presets import DEFAULT_QUALITY, QUALITIES
 from .solvers import BACKENDS
 from .stream import default_memory, parse_memory
@@ -131,8 +131,11 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
                         "the mean of both solves (default: the preset's; best: ensemble, else authors)")
     g.add_argument("--frame-fit", choices=list(FRAME_FITS), default=None,
                    help="scene: one frame for the whole disparity range; band: each band of rows the smallest "
-                        "frame its own disparity maps need (guided solve); default: the preset's (band for "
+                        "frame its own disparity maps need (guided solve); window: also each window along x "
+                        "of a band where that saves a scale (feathered seams); default: the preset's (band for "
                         "the guided presets, scene for the unguided solve)")
+    g.add_argument("--frame-window", type=int, default=FRAME_WINDOW, metavar="PX",
+                   help="--frame-fit window: the width of a window's core (px; default %(default)s)")
     g.add_argument("--fft-size", choices=list(FFT_SIZES), default="smooth", help="EPI padding: 2^a3^b5^c or 2^a")
     g.add_argument("--scales", type=_positive_int, help="frame scales J (default: the smallest the disparity needs)")
     g.add_argument("--backend", choices=list(BACKENDS),
@@ -287,7 +290,8 @@ def solver_settings(args) -> dict:
     return dict(quality=args.quality, guide=args.guide, method=args.method, iterations=args.iterations,
                 precision=args.precision, lambda_max=args.lambda_max, lambda_min=args.lambda_min,
                 schedule=args.schedule, tolerance=args.tolerance, init=args.init, shear=args.shear, frame=args.frame,
-                frame_fit=args.frame_fit, fft_size=args.fft_size, scales=args.scales, luma_only=args.luma_only,
+                frame_fit=args.frame_fit, frame_window=args.frame_window, fft_size=args.fft_size, scales=args.scales,
+                luma_only=args.luma_only,
                 lenslet=args.lenslet)
 
 

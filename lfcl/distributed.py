@@ -25,11 +25,12 @@ from typing import Any
 
 import numpy as np
 
-from .bandframes import KEEP
+from .windowframes import KEEP, solver_key
 
 __all__ = ["local_cluster", "connect", "LfclWorker", "solve_bands", "solve_band"]
 
-_ROW_PASSES: dict = {}  # per worker process: plan key -> RowPass, oldest first (at most bandframes.KEEP)
+_ROW_PASSES: dict = {}  # per worker process: plan key -> RowPass, oldest first (at most windowframes.KEEP)
+_SOLVERS: dict = {}  # per worker process: windowframes.solver_key -> the solver row passes of that key share
 
 
 def local_cluster(workers: int, *, threads_per_pocl_worker: int | None = None, device: str | None = None):
@@ -89,28 +90,45 @@ class LfclWorker(_WorkerPlugin):
 
 
 def _row_pass(plan, settings, channels: int, data_range, sigma, backend: str | None):
-    """The row pass for a plan, built once per worker process (programs, spectra, solver)."""
-    key = (plan, repr(settings), channels, None if data_range is None else tuple(np.ravel(data_range)), sigma,
-           backend)
+    """The row pass for a plan, built once per worker process (programs, spectra, solver);
+    plans that differ only in their range and shears (windows of one J) share a solver."""
+    extra = (channels, None if data_range is None else tuple(np.ravel(data_range)), sigma, backend)
+    key = (plan, repr(settings)) + extra
     if key not in _ROW_PASSES:
         from .api import build_row_pass
 
         while len(_ROW_PASSES) >= KEEP:  # a few plans at a time: device memory stays bounded
             _ROW_PASSES.pop(next(iter(_ROW_PASSES)))
-        _ROW_PASSES[key] = build_row_pass(plan, settings, channels=channels, guided=settings.guided,
-                                          data_range=data_range, sigma=sigma, backend=backend,
-                                          device=os.environ.get("LFCL_DEVICE") or None)
+        shared = solver_key(plan, settings) + extra
+        if shared not in _SOLVERS:
+            while len(_SOLVERS) >= KEEP:
+                _SOLVERS.pop(next(iter(_SOLVERS)))
+            _SOLVERS[shared] = None
+        row_pass = build_row_pass(plan, settings, channels=channels, guided=settings.guided, data_range=data_range,
+                                  sigma=sigma, backend=backend, device=os.environ.get("LFCL_DEVICE") or None,
+                                  solver=_SOLVERS[shared])
+        _SOLVERS[shared] = row_pass.solver
+        _ROW_PASSES[key] = row_pass
     return _ROW_PASSES[key]
 
 
 def solve_band(y0: int, y1: int, floats: np.ndarray, maps, plan, settings, channels: int, data_range, sigma,
                backend: str | None = None) -> tuple[int, int, np.ndarray, dict]:
-    """A worker's task: the band's output views (float32) and where and how long it took."""
+    """A worker's task: the band's output views (float32) and where and how long it took;
+    ``plan`` is the band's plan or its :class:`lfcl.windowframes.Windows`."""
     t0 = time.perf_counter()
-    row_pass = _row_pass(plan, settings, channels, data_range, sigma, backend)
+    from .windowframes import WindowedPass, Windows
+
+    row_pass: Any
+    if isinstance(plan, Windows):  # frames fitted per window: one row pass per window, blended here
+        row_pass = WindowedPass(plan, [_row_pass(p, s, channels, data_range, sigma, backend) for p, s in plan.members])
+        device = row_pass.passes[0].solver.device_name
+    else:
+        row_pass = _row_pass(plan, settings, channels, data_range, sigma, backend)
+        device = row_pass.solver.device_name
     block = row_pass.prepare(y0, y1, floats, maps)
     band = row_pass.finish(block, row_pass.solve(block))
-    info = {"seconds": time.perf_counter() - t0, "pid": os.getpid(), "device": row_pass.solver.device_name}
+    info = {"seconds": time.perf_counter() - t0, "pid": os.getpid(), "device": device}
     return y0, y1, band.astype(np.float32), info
 
 
@@ -118,8 +136,9 @@ def solve_bands(client, todo: Sequence[tuple[int, int]], load: Callable, save: C
                 channels: int, data_range, sigma, window: int | None = None, retries: int = 3,
                 backend: str | None = None, frames=None) -> dict[str, Any]:
     """Solve ``todo`` bands on the cluster: ``load(y0, y1)`` gives (floats, maps), ``save(y0,
-    y1, band)`` takes each result as it arrives; ``frames`` (a :class:`lfcl.bandframes.BandFrames`)
-    fits each band's plan here, before it is sent.  Returns the time split (read, transfer and
+    y1, band)`` takes each result as it arrives; ``frames`` (a :class:`lfcl.bandframes.BandFrames` or
+    :class:`lfcl.windowframes.WindowFrames`) fits each band's plan (or windows) here, before it
+    is sent.  Returns the time split (read, transfer and
     wait, solve on the workers, write) for the manifest."""
     from distributed import as_completed
 
@@ -135,7 +154,8 @@ def solve_bands(client, todo: Sequence[tuple[int, int]], load: Callable, save: C
         t0 = time.perf_counter()
         floats, maps = load(y0, y1)
         split["read_seconds"] += time.perf_counter() - t0
-        plan_, settings_ = frames.fit_band(maps) if frames is not None else (plan, settings)
+        choice = frames.fit_band(maps) if frames is not None else (plan, settings)
+        plan_, settings_ = choice if isinstance(choice, tuple) else (choice, settings)  # a band's plan, or Windows
         futures.add(client.submit(solve_band, y0, y1, floats, maps, plan_, settings_, channels, data_range, sigma,
                                   backend, retries=retries, pure=False))
 

@@ -143,13 +143,15 @@ def plan_epis(
     dense_step: int | None = None,
     fft_size: str = "smooth",
     min_height: int | None = None,
+    min_width: int | None = None,
     shear: str = "cubic",
 ) -> EPIPlan:
     """Choose the smallest frame, dense spacing and padded EPI size the scene needs.
 
     dmin, dmax: disparity range in px between consecutive captured views (HCI sign).
     ``scales`` / ``dense_step`` override the automatic choice (checked for validity);
-    ``min_height`` forces a taller EPI (CycleST pads to 256 rows).
+    ``min_height`` forces a taller EPI (CycleST pads to 256 rows), ``min_width`` a wider one
+    (windows along x of one J share one EPI size: :mod:`lfcl.windowframes`).
     """
     if int(n_views) < 2:
         raise ValueError(f"need at least 2 views, got {n_views}")
@@ -199,7 +201,7 @@ def plan_epis(
     epi_height = smooth_size(height, fft_size)
     top = (epi_height - dense_rows) // 2
     span = abs(dmin) * (n_views - 1)
-    needed = width + math.ceil(span) + ksize - 1
+    needed = max(width + math.ceil(span) + ksize - 1, min_width or 0)
     epi_width = smooth_size(needed, fft_size)
     # centre the union of the sheared views in the canvas
     lo = min(0.0, (n_views - 1) * dmin)

@@ -27,6 +27,7 @@ from .api import (
     _parse_disparity,
     build_row_pass,
     check_luma_only,
+    fitted_frames,
     frame_channels,
     plan_spectra,
     resolve_plan,
@@ -142,7 +143,7 @@ def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, dispar
         del floats
     del sample
 
-    fitted = settings.frame_fit == "band" and guided  # the scene's plan is then not solved with
+    fitted = settings.frame_fit in ("band", "window") and guided  # the scene's plan is then not solved with
     if solver is not None and hasattr(solver, "prepare") and not fitted:
         solver.prepare(spectra, guided)  # programs, filters and workspace now: they count against the budget
     planes = (solver.arrays_per_epi if solver is not None else 12) + 3
@@ -182,9 +183,9 @@ def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, dispar
         store.mark_done(done)
         bar.update(1)
 
-    def build(plan_, settings_) -> RowPass:
+    def build(plan_: EPIPlan, settings_: Options, solver_=None) -> RowPass:
         return build_row_pass(plan_, settings_, channels=c, guided=guided, data_range=data_range, sigma=sigma,
-                              backend=backend, device=device)
+                              backend=backend, device=device, solver=solver_)
 
     row_pass: Any = None
     if client is None:
@@ -192,10 +193,7 @@ def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, dispar
                                   backend=backend, device=device, solver=solver, spectra=spectra)
     frames = None
     if fitted:
-        from .bandframes import BandFrames
-
-        frames = BandFrames(drange, (plan, settings), lambda r: resolve_plan(n, w, rate, r, requested, guided)[:2],
-                            build, scene_pass=row_pass)
+        frames = fitted_frames(drange, (plan, settings), n, w, rate, requested, guided, build, row_pass)
     details: dict = {"frame_channels": frame_channels(spectra), "_start": start}
     try:
         if todo:

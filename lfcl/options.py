@@ -16,8 +16,8 @@ from .epi import SHEAR_METHODS as SHEARS
 from .guide import GuideOptions
 
 __all__ = [
-    "Options", "METHODS", "PRECISIONS", "SCHEDULES", "INITS", "SHEARS", "FFT_SIZES", "FRAMES", "FRAME_FITS", "DUALS",
-    "GUIDES",
+    "Options", "METHODS", "PRECISIONS", "SCHEDULES", "INITS", "SHEARS", "FFT_SIZES", "FRAMES", "FRAME_FITS",
+    "FRAME_WINDOW", "DUALS", "GUIDES",
 ]
 
 METHODS = ("dore", "iht")
@@ -26,7 +26,9 @@ SCHEDULES = ("linear", "exponential")
 INITS = ("interp", "lowpass")
 FFT_SIZES = ("smooth", "pow2")
 FRAMES = ("authors", "tight", "ensemble")
-FRAME_FITS = ("scene", "band")  # one frame for the scene's range, or one per band of rows (lfcl.bandframes)
+FRAME_FITS = ("scene", "band", "window")  # one frame for the scene's range, one per band of rows (lfcl.bandframes),
+# or per window along x within each band (lfcl.windowframes)
+FRAME_WINDOW = 128  # px: frame_fit="window": the width a window's core aims at
 DUALS = ("stabilised", "authors")
 GUIDES = ("dibr", "none")
 
@@ -59,7 +61,9 @@ class Options:
     dual: str = "stabilised"  # authors' frame: stabilised dual, or "authors" as published
     frame: str | None = None  # authors | tight | ensemble (the mean of both solves); None: from the preset
     frame_density: float = 2.0  # tight frame: directions per px of disparity at the finest scale
-    frame_fit: str | None = None  # "band": each band of rows the smallest frame its maps need (guided); None: preset
+    frame_fit: str | None = None  # "band": each band of rows the smallest frame its maps need (guided); "window":
+    # also each window along x of a band, where that saves a scale; None: from the preset
+    frame_window: int = FRAME_WINDOW  # px: the core width of a window (frame_fit="window")
     luma_only: bool = False
     lenslet: bool = False  # views from a lenslet camera: restore the detail neighbouring views share (lfcl.lenslet)
     guide: str | None = None  # "dibr": disparity-guided solve; None / "none": plain; preset decides if None
@@ -93,6 +97,7 @@ class Options:
         check_number("rows_per_block", self.rows_per_block, minimum=1, integer=True, optional=True)
         check_number("memory_budget", self.memory_budget, above=0)
         check_number("frame_density", self.frame_density, above=0)
+        check_number("frame_window", self.frame_window, minimum=16, integer=True)
         for name in ("luma_only", "lenslet"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")

@@ -218,6 +218,34 @@ def test_frames_fitted_per_band_on_dask_workers_match_the_local_run(row_folder, 
         used = job.details["bands_per_scales"]
         assert sum(used.values()) == 4 and max(int(k[2:]) for k in used) < job.plan.scales, used
 
+def test_frames_fitted_per_window_on_dask_workers_match_the_local_run(tmp_path, cluster, monkeypatch):
+    import lfcl.windowframes
+    from lfcl.io import output_names
+    from lfcl.jobs import run_row
+
+    monkeypatch.setattr(lfcl.windowframes, "MAX_WORK", 1.0)  # windows wherever they save a scale (the client decides)
+
+    positions = np.arange(5) / 2
+    deep = make_scene(height=12, width=64, disparities=(0.0, 2.0, 4.0), seed=4).views(positions)
+    flat = make_scene(height=12, width=256, disparities=(0.0, 0.3), seed=3).views(positions)
+    folder = tmp_path / "row"
+    folder.mkdir()
+    for k, view in enumerate(np.concatenate([deep, flat], axis=2)[::2]):
+        write_image(folder / f"{k:04d}.png", np.rint(view * 255).astype(np.uint8))
+    files = read_folder(folder, load=False)
+    options = dict(quality="fast", rows_per_block=6, frame_fit="window", frame_window=64)
+    jobs = {}
+    for where, client in (("local", None), ("dask", cluster)):
+        out = tmp_path / where
+        out.mkdir()
+        jobs[where] = run_row(files.files, out, output_names(files, 2), 2, disparity=(0, 4), client=client,
+                              options=options)
+    assert _images(tmp_path / "local") == _images(tmp_path / "dask")
+    for job in jobs.values():
+        # at least one band's windows were fitted apart (a flat window: a smaller frame than the deep one's)
+        assert job.details["windowed_bands"] >= 1 and len(job.details["windows_per_scales"]) == 2, job.details
+
+
 def test_a_worker_killed_mid_run_is_replaced_and_the_output_is_complete(reference, row_folder, tmp_path, cluster):
     from lfcl.io import output_names
     from lfcl.jobs import run_row
