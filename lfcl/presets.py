@@ -70,8 +70,10 @@ def preset(quality: str, method: str, scales: int, guided: bool) -> Preset:
     guided: the mean of the solves with the authors' frame and lfcl's tight frame) and frame
     fit (every guided preset: each band of rows the smallest frame its own maps need, measured
     against the scene's frame on the 11 cases of bench/tradeoff.py, README: for "fast" on the
-    five cases where a band saves a scale -0.07 .. +1.78 dB and 4-20x faster)."""
+    five cases where a band saves a scale -0.07 .. +1.78 dB and 4-20x faster; and each window
+    along x where that cuts the band's work to 0.4 or less: only Tower's bands of the 11 cases,
+    README "Frames fitted to windows along x")."""
     frame = "ensemble" if guided and quality == "best" else "authors"
-    fit = "band" if guided else "scene"  # the unguided solve has no maps per band
+    fit = "window" if guided else "scene"  # the unguided solve has no maps per band
     return Preset(preset_iterations(quality, method, scales, guided), 0.5 if guided else 2.0,
                   "lanczos6", guided, frame, fit)

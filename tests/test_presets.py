@@ -78,7 +78,7 @@ def test_cli_quality_flag_reaches_the_manifest(tmp_path, inputs):
 def test_guided_presets_fit_frames_per_band():
     from lfcl.presets import preset
 
-    assert preset("balanced", "dore", 4, guided=True).frame_fit == "band"
-    assert preset("best", "dore", 4, guided=True).frame_fit == "band"
-    assert preset("fast", "dore", 4, guided=True).frame_fit == "band"
+    assert preset("balanced", "dore", 4, guided=True).frame_fit == "window"
+    assert preset("best", "dore", 4, guided=True).frame_fit == "window"
+    assert preset("fast", "dore", 4, guided=True).frame_fit == "window"
     assert preset("balanced", "dore", 4, guided=False).frame_fit == "scene"  # band frames need the maps
