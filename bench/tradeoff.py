@@ -37,6 +37,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 from quality import score  # noqa: E402
 
 import lfcl  # noqa: E402
+import lfcl.windowframes  # noqa: E402
 from lfcl.api import guide_maps  # noqa: E402
 from lfcl.baselines import blend, dibr  # noqa: E402
 from lfcl.disparity import disparity_maps, estimate_disparity, propagate_disparity  # noqa: E402
@@ -76,6 +77,9 @@ POINTS = {
     "balanced window frames": dict(quality="balanced", maps="estimated", frame_fit="window"),
     "fast window frames": dict(quality="fast", maps="estimated", frame_fit="window"),
     "best window frames": dict(quality="best", maps="estimated", frame_fit="window"),
+    # windows wherever one saves a scale, whatever the work (lfcl.windowframes.MAX_WORK set to 1 for the call):
+    # what the 0.4 threshold was chosen from
+    "balanced windows forced": dict(quality="balanced", maps="estimated", frame_fit="window", max_work=1.0),
     "best band frames": dict(quality="best", maps="estimated", frame_fit="band"),
     "best scene frame": dict(quality="best", maps="estimated", frame_fit="scene"),
     # views from a lenslet camera (lfcl.lenslet, opt-in): only on LENSLET_SCENES
@@ -201,12 +205,22 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
         if opts == "scales+1":
             plan = lfcl.reconstruct_with_info(inputs[:, :1], rate, disparity=disparity, iterations=1).plan
             opts = dict(scales=min(6, plan.scales + 1), iterations=30)
-        t0 = time.perf_counter()
-        info = lfcl.reconstruct_with_info(inputs, rate, disparity=disparity, backend=backend, **opts)
-        seconds = time.perf_counter() - t0
+        if isinstance(opts, dict):
+            opts = dict(opts)
+        max_work = opts.pop("max_work", None) if isinstance(opts, dict) else None
+        saved = lfcl.windowframes.MAX_WORK
+        if max_work is not None:
+            lfcl.windowframes.MAX_WORK = max_work
+        try:
+            t0 = time.perf_counter()
+            info = lfcl.reconstruct_with_info(inputs, rate, disparity=disparity, backend=backend, **opts)
+            seconds = time.perf_counter() - t0
+        finally:
+            lfcl.windowframes.MAX_WORK = saved
         s = score(info.views, truth, rate)
         out.append({"case": case, "point": name, "seconds": round(seconds, 3), **s, "device": info.device,
-                    "iterations": info.options.iterations, "scales": info.plan.scales})
+                    "iterations": info.options.iterations, "scales": info.plan.scales,
+                    "frames": {k: v for k, v in info.details.items() if "band" in k or "window" in k}})
         print(f"  {name:<26} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB  SSIM {s['ssim']:.4f}  {seconds:7.2f} s"
               f"  ({info.options.iterations} it, J={info.plan.scales})", flush=True)
         if keep_epi and name == "best":

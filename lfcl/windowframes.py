@@ -36,11 +36,12 @@ __all__ = ["WINDOW", "MARGIN", "window_cores", "extent", "seam_weights", "window
 WINDOW = FRAME_WINDOW  # px: the width a window's core aims at (cores tile the image width in equal parts)
 MARGIN = 32  # px: the least a window reaches past its core on each side
 # A band is cut into windows only where their work (:func:`work`) is at most this fraction of
-# the band's.  The model counts pixels; on PoCL a window's small EPIs cost more per pixel (Amethyst
-# x2: a 64 x 256 window 1.2 s, the 64 x 864 band 2.4 s, same batch and J) and each new EPI size
-# builds its programs once: windows modelled at 0.45-0.91 of the band's work ran 0.95-1.24x the
-# band's time (Lytro x2 at 0.57: 4x its 1.8 s with the builds) for -0.02 .. +0.03 dB, while
-# Tower's at 0.21-0.29 ran 0.38-0.54x and gained 0.18-0.23 dB (32-row bands, balanced).
+# the band's.  The model counts pixels; a window's small EPIs cost more per pixel (Amethyst x2: a
+# 64 x 256 window 1.2 s, the 64 x 864 band 2.4 s, same batch and J) and each new EPI size builds
+# its programs once.  Forced on the cases modelled at 0.45-0.91 (32-row bands, balanced), windows
+# gave -0.02 .. +0.03 dB in 0.43-1.20x the band's time with PoCL's cache warm, 0.95-1.24x on a
+# first run; Tower's, at 0.21-0.29, gained 0.12-0.81 dB and ran 1.9-4x faster (README, "Frames
+# fitted to windows along x").  Lytro x2 (0.57), already below blending, would lose 0.02 dB more.
 MAX_WORK = 0.4
 KEEP = 8  # row passes kept (bands' and windows' together): a band's windows have several plans
 

@@ -200,31 +200,35 @@ def test_two_dask_workers_give_the_single_process_result(reference, row_folder, 
 
 
 
-def test_frames_fitted_per_band_on_dask_workers_match_the_local_run(row_folder, tmp_path, cluster):
+def _local_and_dask_runs(folder: Path, tmp_path: Path, cluster, disparity, options) -> dict:
+    """The row in ``folder`` streamed in this process and on the two Dask workers: the same images."""
     from lfcl.io import output_names
     from lfcl.jobs import run_row
 
-    folder = read_folder(row_folder, load=False)
-    options = dict(quality="fast", rows_per_block=12, frame_fit="band")
+    files = read_folder(folder, load=False)
     jobs = {}
     for where, client in (("local", None), ("dask", cluster)):
         out = tmp_path / where
         out.mkdir()
-        # a given range far wider than the scene's 0 .. 2 px: every band fits a smaller frame
-        jobs[where] = run_row(folder.files, out, output_names(folder, 2), 2, disparity=(0, 6), client=client,
+        jobs[where] = run_row(files.files, out, output_names(files, 2), 2, disparity=disparity, client=client,
                               options=options)
     assert _images(tmp_path / "local") == _images(tmp_path / "dask")
+    return jobs
+
+
+def test_frames_fitted_per_band_on_dask_workers_match_the_local_run(row_folder, tmp_path, cluster):
+    # a given range far wider than the scene's 0 .. 2 px: every band fits a smaller frame
+    jobs = _local_and_dask_runs(row_folder, tmp_path, cluster, (0, 6),
+                                dict(quality="fast", rows_per_block=12, frame_fit="band"))
     for job in jobs.values():
         used = job.details["bands_per_scales"]
         assert sum(used.values()) == 4 and max(int(k[2:]) for k in used) < job.plan.scales, used
 
+
 def test_frames_fitted_per_window_on_dask_workers_match_the_local_run(tmp_path, cluster, monkeypatch):
     import lfcl.windowframes
-    from lfcl.io import output_names
-    from lfcl.jobs import run_row
 
     monkeypatch.setattr(lfcl.windowframes, "MAX_WORK", 1.0)  # windows wherever they save a scale (the client decides)
-
     positions = np.arange(5) / 2
     deep = make_scene(height=12, width=64, disparities=(0.0, 2.0, 4.0), seed=4).views(positions)
     flat = make_scene(height=12, width=256, disparities=(0.0, 0.3), seed=3).views(positions)
@@ -232,15 +236,8 @@ def test_frames_fitted_per_window_on_dask_workers_match_the_local_run(tmp_path, 
     folder.mkdir()
     for k, view in enumerate(np.concatenate([deep, flat], axis=2)[::2]):
         write_image(folder / f"{k:04d}.png", np.rint(view * 255).astype(np.uint8))
-    files = read_folder(folder, load=False)
-    options = dict(quality="fast", rows_per_block=6, frame_fit="window", frame_window=64)
-    jobs = {}
-    for where, client in (("local", None), ("dask", cluster)):
-        out = tmp_path / where
-        out.mkdir()
-        jobs[where] = run_row(files.files, out, output_names(files, 2), 2, disparity=(0, 4), client=client,
-                              options=options)
-    assert _images(tmp_path / "local") == _images(tmp_path / "dask")
+    jobs = _local_and_dask_runs(folder, tmp_path, cluster, (0, 4),
+                                dict(quality="fast", rows_per_block=6, frame_fit="window", frame_window=64))
     for job in jobs.values():
         # at least one band's windows were fitted apart (a flat window: a smaller frame than the deep one's)
         assert job.details["windowed_bands"] >= 1 and len(job.details["windows_per_scales"]) == 2, job.details
