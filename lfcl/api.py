@@ -184,7 +184,8 @@ def fitted_frames(drange: tuple[float, float], scene_plan: tuple[EPIPlan, Option
                   requested: Options, guided: bool, build, scene_pass=None):
     """The chooser of each band's row pass for ``frame_fit`` "band" (:class:`lfcl.bandframes.BandFrames`)
     or "window" (:class:`lfcl.windowframes.WindowFrames`); ``requested``: the caller's settings
-    before the preset filled them in (each band's or window's own J picks its preset values)."""
+    before the preset filled them in (each band's or window's own J picks its preset values);
+    ``build(plan, settings, solver=None)`` makes a row pass (with ``solver`` if one is shared)."""
     from .bandframes import BandFrames
 
     def fit(r: tuple[float, float]) -> tuple[EPIPlan, Options]:
@@ -195,28 +196,19 @@ def fitted_frames(drange: tuple[float, float], scene_plan: tuple[EPIPlan, Option
     if scene_plan[1].frame_fit != "window":
         return bands
     from .shearlets import kernel_size
-    from .windowframes import WindowFrames, solver_key
+    from .windowframes import WindowFrames
 
     reach = math.ceil(max(abs(drange[0]), abs(drange[1])) * (n - 1))  # the widest shear of a window in the scene
 
     def fit_window(r: tuple[float, float], w: int) -> tuple[EPIPlan, Options]:
-        """A window's plan, its EPIs as wide as any window of its J needs (one size, spectra and solver per J)."""
+        """A window's plan, its EPIs as wide as any window of its J needs (windows of one J and width share
+        their EPI size, so spectra and a solver: bandframes.solver_key)."""
         plan, settings, _ = resolve_plan(n, w, rate, r, requested, guided)
         plan, settings, _ = resolve_plan(n, w, rate, r, requested, guided,
                                          min_width=w + reach + kernel_size(plan.scales) - 1)
         return plan, settings
 
-    solvers: dict = {}  # windows of one EPI size and known rows share a solver: one per J, so a few
-
-    def build_window(plan: EPIPlan, settings: Options) -> RowPass:
-        key = solver_key(plan, settings)
-        if key not in solvers:
-            row_pass = build(plan, settings)
-            solvers[key] = row_pass.solver
-            return row_pass
-        return build(plan, settings, solvers[key])
-
-    return WindowFrames(bands, width, fit_window, build_window, window=scene_plan[1].frame_window)
+    return WindowFrames(bands, width, fit_window, window=scene_plan[1].frame_window)
 
 
 def check_luma_only(settings: Options, channels: int) -> None:

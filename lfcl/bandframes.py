@@ -19,6 +19,7 @@ kept for the last few plans (a solver and its device buffers each).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import OrderedDict
 from typing import Callable
@@ -28,7 +29,7 @@ import numpy as np
 from .epi import EPIPlan
 from .options import Options
 
-__all__ = ["band_range", "BandFrames"]
+__all__ = ["band_range", "plan_key", "solver_key", "BandFrames"]
 
 PERCENTILES = (1.0, 99.0)
 STEP = 0.1  # px: band ranges are rounded outward to this, so neighbouring bands share plans
@@ -55,11 +56,21 @@ def plan_key(plan: EPIPlan, settings: Options) -> tuple:
     return plan, repr(settings)
 
 
+def solver_key(key: tuple) -> tuple:
+    """What the solver of a row pass (its :func:`plan_key`, and anything after) depends on: the
+    EPI size, the known rows and the settings, not the range or the shears (those are the row
+    pass's), so plans that differ only there (windows of one J) share a solver and its device
+    engines (programs, filters, buffers)."""
+    plan = dataclasses.replace(key[0], width=0, dmin=0.0, dmax=0.0, left=0.0, shear="")
+    return (plan,) + tuple(key[1:])
+
+
 class BandFrames:
     """Chooses the row pass for each band from its maps.
 
     ``fit(range) -> (plan, settings)`` resolves a range as for a scene; ``build(plan,
-    settings) -> RowPass`` makes the row pass (solver, spectra).  Used by
+    settings, solver) -> RowPass`` makes the row pass (spectra, and its solver unless it is
+    given one: a kept pass's of the same :func:`solver_key`).  Used by
     :func:`lfcl.pipeline.run_blocks` through :meth:`for_band`; Dask clients call :meth:`fit_band`
     and the workers build their own row passes.
     """
@@ -94,9 +105,11 @@ class BandFrames:
         if key in self._passes:
             self._passes.move_to_end(key)
         else:
+            shared = solver_key(key)
+            solver = next((p.solver for k, p in self._passes.items() if solver_key(k) == shared), None)
             while len(self._passes) >= self.keep:
                 self._passes.popitem(last=False)
-            self._passes[key] = self.build(plan, settings)
+            self._passes[key] = self.build(plan, settings, solver)
         return self._passes[key]
 
     def details(self) -> dict:

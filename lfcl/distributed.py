@@ -25,12 +25,12 @@ from typing import Any
 
 import numpy as np
 
-from .windowframes import KEEP, solver_key
+from .bandframes import plan_key, solver_key
+from .windowframes import KEEP
 
 __all__ = ["local_cluster", "connect", "LfclWorker", "solve_bands", "solve_band"]
 
 _ROW_PASSES: dict = {}  # per worker process: plan key -> RowPass, oldest first (at most windowframes.KEEP)
-_SOLVERS: dict = {}  # per worker process: windowframes.solver_key -> the solver row passes of that key share
 
 
 def local_cluster(workers: int, *, threads_per_pocl_worker: int | None = None, device: str | None = None):
@@ -92,23 +92,18 @@ class LfclWorker(_WorkerPlugin):
 def _row_pass(plan, settings, channels: int, data_range, sigma, backend: str | None):
     """The row pass for a plan, built once per worker process (programs, spectra, solver);
     plans that differ only in their range and shears (windows of one J) share a solver."""
-    extra = (channels, None if data_range is None else tuple(np.ravel(data_range)), sigma, backend)
-    key = (plan, repr(settings)) + extra
+    key = plan_key(plan, settings) + (channels, None if data_range is None else tuple(np.ravel(data_range)), sigma,
+                                      backend)
     if key not in _ROW_PASSES:
         from .api import build_row_pass
 
+        shared = solver_key(key)
+        solver = next((p.solver for k, p in _ROW_PASSES.items() if solver_key(k) == shared), None)
         while len(_ROW_PASSES) >= KEEP:  # a few plans at a time: device memory stays bounded
             _ROW_PASSES.pop(next(iter(_ROW_PASSES)))
-        shared = solver_key(plan, settings) + extra
-        if shared not in _SOLVERS:
-            while len(_SOLVERS) >= KEEP:
-                _SOLVERS.pop(next(iter(_SOLVERS)))
-            _SOLVERS[shared] = None
-        row_pass = build_row_pass(plan, settings, channels=channels, guided=settings.guided, data_range=data_range,
-                                  sigma=sigma, backend=backend, device=os.environ.get("LFCL_DEVICE") or None,
-                                  solver=_SOLVERS[shared])
-        _SOLVERS[shared] = row_pass.solver
-        _ROW_PASSES[key] = row_pass
+        _ROW_PASSES[key] = build_row_pass(plan, settings, channels=channels, guided=settings.guided,
+                                          data_range=data_range, sigma=sigma, backend=backend,
+                                          device=os.environ.get("LFCL_DEVICE") or None, solver=solver)
     return _ROW_PASSES[key]
 
 

@@ -18,7 +18,6 @@ windows along x")."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -30,8 +29,8 @@ from .bandframes import BandFrames, band_range
 from .epi import EPIPlan
 from .options import FRAME_WINDOW, Options
 
-__all__ = ["WINDOW", "MARGIN", "window_cores", "extent", "seam_weights", "window_margin", "work", "solver_key",
-           "Windows", "WindowFrames", "WindowedPass"]
+__all__ = ["WINDOW", "MARGIN", "window_cores", "extent", "seam_weights", "window_margin", "work", "Windows",
+            "WindowFrames", "WindowedPass"]
 
 WINDOW = FRAME_WINDOW  # px: the width a window's core aims at (cores tile the image width in equal parts)
 MARGIN = 32  # px: the least a window reaches past its core on each side
@@ -95,13 +94,6 @@ def work(plan: EPIPlan, settings: Options) -> float:
     return float(settings.iterations or 1) * build_frame(plan.scales).dec.shape[0] * plan.epi_height * plan.epi_width
 
 
-def solver_key(plan: EPIPlan, settings: Options) -> tuple:
-    """What a solver depends on: the EPI size, the known rows and the settings, not the range
-    or the shears (those are the row pass's), so windows of one J share a solver and its
-    device engines (programs, filters, buffers)."""
-    return dataclasses.replace(plan, width=0, dmin=0.0, dmax=0.0, left=0.0, shear=""), repr(settings)
-
-
 @dataclass(frozen=True)
 class Windows:
     """A band's windows and the (plan, settings) of each: what a worker needs to build the
@@ -110,10 +102,6 @@ class Windows:
     layout: tuple[tuple[int, int, int, int], ...]
     margin: int
     members: tuple[tuple[EPIPlan, Options], ...]
-
-    @property
-    def scales(self) -> list[int]:
-        return [plan.scales for plan, _ in self.members]
 
 
 @dataclass
@@ -159,15 +147,15 @@ class WindowFrames:
     where no window saves a scale, else a :class:`WindowedPass`.
 
     ``fit(range, width) -> (plan, settings)`` resolves a range as for a scene of that width;
-    ``build(plan, settings)`` makes a row pass.  :meth:`fit_band` is what a Dask client sends
-    (a (plan, settings) or a :class:`Windows`); :meth:`for_band` builds it here.
+    the row passes are the bands' (:meth:`BandFrames.for_band_plan`, one cache).  :meth:`fit_band`
+    is what a Dask client sends (a (plan, settings) or a :class:`Windows`); :meth:`for_band`
+    builds it here.
     """
 
-    def __init__(self, bands: BandFrames, width: int, fit: Callable, build: Callable, *, window: int = WINDOW,
-                 margin: int = MARGIN, keep: int = KEEP, max_work: float | None = None):
+    def __init__(self, bands: BandFrames, width: int, fit: Callable, *, window: int = WINDOW, margin: int = MARGIN,
+                 keep: int = KEEP, max_work: float | None = None):
         self.bands = bands
         self.fit = fit
-        self.build = build
         bands.keep = max(bands.keep, keep)  # one cache of row passes for bands and windows
         self.margin = window_margin(bands.scene, margin)
         self.cores = window_cores(width, window, self.margin)
@@ -206,13 +194,12 @@ class WindowFrames:
             segments.append((a, b, fitted))
         if all(fitted is None for *_, fitted in segments):
             return band_plan, band_settings
-        spans = [(a, b, extent(a, b, width, margin)) for a, b, _ in segments]
-        layout = tuple((x0, a, b, x1) for a, b, (x0, x1) in spans)
+        layout = tuple((x0, a, b, x1) for a, b, _ in segments for x0, x1 in [extent(a, b, width, margin)])
         members = tuple(fitted if fitted is not None else self.fit((band_plan.dmin, band_plan.dmax), x1 - x0)
                         for (_, _, fitted), (x0, _, _, x1) in zip(segments, layout))
         ratio = sum(work(*m) for m in members) / work(band_plan, band_settings)
         self.work_ratios.append(round(ratio, 3))
-        if ratio > self.max_work:  # windows would save too little (see WORK)
+        if ratio > self.max_work:  # windows would save too little (see MAX_WORK)
             self.bands_kept_whole += 1
             return band_plan, band_settings
         for plan, _ in members:

@@ -63,3 +63,27 @@ def test_the_command_line_fits_frames_per_band_and_takes_the_presets_frame(tmp_p
     out = tmp_path / "best"
     assert main(["reconstruct", str(folder), "-o", str(out), "--quality", "best", "--rows", "8:16"] + args) == 0
     assert json.loads((out / "manifest.json").read_text())["parameters"]["frame"] == "ensemble"
+
+
+def test_row_passes_whose_plans_differ_only_in_range_share_a_solver():
+    from lfcl.bandframes import BandFrames
+    from lfcl.epi import plan_epis
+    from lfcl.options import Options
+
+    built = []
+
+    def build(plan, settings, solver=None):
+        built.append(solver)
+        return type("Pass", (), {"solver": solver or object(), "plan": plan})()
+
+    settings = Options(iterations=5, lambda_max=0.5)
+    wide = plan_epis(3, 96, 2, 0.0, 1.0, min_width=160)
+    shifted = plan_epis(3, 96, 2, -0.5, 0.5, min_width=160)  # same EPI size and rows, another range
+    other = plan_epis(3, 96, 2, 0.0, 1.0, min_width=200)  # another EPI size
+    assert (wide.epi_height, wide.epi_width) == (shifted.epi_height, shifted.epi_width) != (other.epi_height,
+                                                                                            other.epi_width)
+    frames = BandFrames((0.0, 1.0), (wide, settings), None, build)
+    first = frames.for_band_plan(wide, settings)
+    assert frames.for_band_plan(shifted, settings).solver is first.solver
+    assert frames.for_band_plan(other, settings).solver is not first.solver
+    assert built == [None, first.solver, None]
