@@ -4,8 +4,9 @@
   geometry at all; strong when the disparity between inputs is small).
 * ``dibr``: depth-image-based rendering: the disparity maps of the two nearest inputs are
   forward-warped to the novel view (nearest pixel, z-ordered: the larger disparity, the
-  nearer surface, wins), each input is then sampled through its warped map with cubic
-  interpolation (sub-pixel, so small shifts are not rounded away), the two are blended by
+  nearer surface, wins), each input is then sampled through its warped map (sub-pixel, so
+  small shifts are not rounded away: Keys cubic, Lanczos-3, or ``"auto"``: whichever of the
+  two predicts the inputs better, :func:`choose_interpolation`), the two are blended by
   distance where both see the same surface (the nearer wins otherwise), and the holes left
   by disocclusion are filled from the background side of the row.  With ground-truth disparity it
   is the strongest geometric baseline; with estimated disparity it shows what depth errors
@@ -23,7 +24,14 @@ import numpy as np
 
 from .epi import sample_rows
 
-__all__ = ["blend", "dibr", "blend_grid", "dibr_grid", "warp_pair", "WarpedPair", "forward_warp", "fill_holes"]
+__all__ = ["blend", "dibr", "blend_grid", "dibr_grid", "warp_pair", "WarpedPair", "forward_warp", "fill_holes",
+           "INTERPOLATIONS", "choose_interpolation"]
+
+# the render's row samplers (lfcl.epi.sample_rows).  Lanczos-3 keeps more fine texture at
+# fractional shifts and is 0.01-0.32 dB stronger on the clean scenes of bench/tradeoff.py;
+# Keys cubic smooths a little and is 0.07-0.11 dB stronger on the Lytro scene (README
+# "The render's interpolation"), so "auto" asks the inputs (choose_interpolation)
+INTERPOLATIONS = ("cubic", "lanczos3")
 
 
 def _dense_row(views: np.ndarray, rate: int, between) -> np.ndarray:
@@ -135,14 +143,14 @@ def fill_cracks(disparity: np.ndarray, valid: np.ndarray, max_gap: int = 2, tole
     return filled, valid | crack
 
 
-def _sample_rows(image: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """image (H, W[, C]) sampled at real column positions x (H, W), clamped to the image:
-    lfcl's own cubic row sampler (Keys, as the shears; linear interpolation blurs fine
-    texture by up to 1.5 dB)."""
+def _sample_rows(image: np.ndarray, x: np.ndarray, interpolation: str = "cubic") -> np.ndarray:
+    """image (H, W[, C]) sampled at real column positions x (H, W), clamped to the image,
+    with lfcl's own row sampler (``interpolation``: one of INTERPOLATIONS; linear
+    interpolation blurs fine texture by up to 1.5 dB)."""
     x = np.clip(x, 0, image.shape[1] - 1)
     if image.ndim == 3:  # channels last -> the sampler's (..., rows, columns)
-        return np.moveaxis(sample_rows(np.moveaxis(image, -1, 0), x), 0, -1)
-    return sample_rows(image, x)
+        return np.moveaxis(sample_rows(np.moveaxis(image, -1, 0), x, interpolation), 0, -1)
+    return sample_rows(image, x, interpolation)
 
 
 @dataclass
@@ -177,9 +185,13 @@ class WarpedPair:
         return fill_holes(wa * self.a + wb * self.b, disp, va | vb), mix, disp
 
 
-def warp_pair(floats: np.ndarray, disparities: np.ndarray, i: int, t: float, close_cracks: bool = True) -> WarpedPair:
+def warp_pair(floats: np.ndarray, disparities: np.ndarray, i: int, t: float, close_cracks: bool = True,
+              interpolation: str = "cubic") -> WarpedPair:
     """Inputs i and i + 1 (float views (n, H, W[, C]), maps (n, H, W)) warped to fraction t;
-    ``close_cracks=False``: the warped maps' cracks stay holes (the baseline before 2026-12)."""
+    ``close_cracks=False``: the warped maps' cracks stay holes (the baseline before 2026-12);
+    ``interpolation``: the row sampler, one of INTERPOLATIONS."""
+    if interpolation not in INTERPOLATIONS:
+        raise ValueError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {interpolation!r}")
     x = np.arange(floats.shape[2])[None, :].astype(np.float64)
     # the novel view's disparity as seen from each input (forward-warped, z-ordered) ...
     _, da, va = forward_warp(disparities[i], disparities[i], t)
@@ -189,23 +201,52 @@ def warp_pair(floats: np.ndarray, disparities: np.ndarray, i: int, t: float, clo
         db, vb = fill_cracks(db, vb)
     # ... through which each input is sampled: novel x is at x + t d in view i and at
     # x - (1 - t) d in view i + 1
-    a = _sample_rows(floats[i], x + t * np.where(va, da, 0.0))
-    b = _sample_rows(floats[i + 1], x - (1 - t) * np.where(vb, db, 0.0))
+    a = _sample_rows(floats[i], x + t * np.where(va, da, 0.0), interpolation)
+    b = _sample_rows(floats[i + 1], x - (1 - t) * np.where(vb, db, 0.0), interpolation)
     return WarpedPair(a, b, va, vb, da, db, t)
 
 
-def dibr(views: np.ndarray, rate: int, disparities: np.ndarray) -> np.ndarray:
+def choose_interpolation(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> str:
+    """The render's row sampler for a light field, from its inputs alone: each inner input
+    rendered from its two neighbours (their maps doubled: two gaps) with each of
+    INTERPOLATIONS, on up to ``max_rows`` image rows spread over the image; the one with the
+    lower squared error, Keys cubic on a tie or with fewer than 3 inputs.  On the 11 cases of
+    bench/tradeoff.py it picks the kernel that renders the left-out views better on all but
+    Backgammon x4 (there 0.06 dB is lost); README "The render's interpolation"."""
+    floats = np.asarray(floats, dtype=np.float64)
+    disparities = np.asarray(disparities, dtype=np.float64)
+    n, h = floats.shape[:2]
+    if n < 3:
+        return INTERPOLATIONS[0]
+    rows = np.unique(np.linspace(0, h - 1, min(h, max_rows)).round().astype(int))
+    sub, sub_maps = floats[:, rows], disparities[:, rows]
+    errors = []
+    for interpolation in INTERPOLATIONS:
+        error = 0.0
+        for i in range(1, n - 1):
+            pair = warp_pair(sub[[i - 1, i + 1]], 2 * sub_maps[[i - 1, i + 1]], 0, 0.5, interpolation=interpolation)
+            error += float(np.mean((pair.blend()[0] - sub[i]) ** 2))
+        errors.append(error)
+    return INTERPOLATIONS[int(np.argmin(errors))]  # argmin: the first (cubic) on a tie
+
+
+def dibr(views: np.ndarray, rate: int, disparities: np.ndarray, interpolation: str = "cubic") -> np.ndarray:
     """Render the views between inputs from the two nearest inputs and their disparity maps.
 
-    views: (n, H, W[, C]); disparities: (n, H, W), px between consecutive inputs.
-    Returns ((n - 1) * rate + 1, H, W[, C]) in the dtype of ``views`` (inputs copied).
+    views: (n, H, W[, C]); disparities: (n, H, W), px between consecutive inputs;
+    ``interpolation``: the row sampler, one of INTERPOLATIONS or ``"auto"``
+    (:func:`choose_interpolation`).  Returns ((n - 1) * rate + 1, H, W[, C]) in the dtype of
+    ``views`` (inputs copied).
     """
     views = np.asarray(views)
     disparities = np.asarray(disparities, dtype=np.float64)
     if disparities.shape != views.shape[:3]:
         raise ValueError(f"disparities must have shape {views.shape[:3]}, got {disparities.shape}")
     floats = views.astype(np.float64)
-    return _dense_row(views, rate, lambda i, t: warp_pair(floats, disparities, i, t).blend()[0])
+    if interpolation == "auto":
+        interpolation = choose_interpolation(floats, disparities)
+    return _dense_row(views, rate,
+                      lambda i, t: warp_pair(floats, disparities, i, t, interpolation=interpolation).blend()[0])
 
 
 def _grid_passes(views: np.ndarray, rates: tuple[int, int], row_fn) -> np.ndarray:
@@ -224,11 +265,12 @@ def blend_grid(views: np.ndarray, rates: tuple[int, int]) -> np.ndarray:
     return _grid_passes(np.asarray(views), rates, blend)
 
 
-def dibr_grid(views: np.ndarray, rates: tuple[int, int], max_disparity: int | None = None) -> np.ndarray:
+def dibr_grid(views: np.ndarray, rates: tuple[int, int], max_disparity: int | None = None,
+              interpolation: str = "cubic") -> np.ndarray:
     """DIBR rows then columns, each pass with lfcl's per-view disparity maps estimated on it."""
     from .disparity import disparity_maps
 
     def row_fn(row: np.ndarray, rate: int) -> np.ndarray:
-        return dibr(row, rate, disparity_maps(row, max_disparity=max_disparity))
+        return dibr(row, rate, disparity_maps(row, max_disparity=max_disparity), interpolation)
 
     return _grid_passes(np.asarray(views), rates, row_fn)

@@ -27,15 +27,16 @@ render 39.5 dB, 10 iterations later 30.9 dB; measured, README).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
 
-from .baselines import warp_pair
+from .baselines import INTERPOLATIONS, choose_interpolation, warp_pair
 from .checks import check_number
 
-__all__ = ["GuideOptions", "DenseRender", "render_dense", "consistency_sigma", "noise_level"]
+__all__ = ["GuideOptions", "DenseRender", "render_dense", "consistency_sigma", "noise_level",
+           "resolve_interpolation"]
 
 
 @dataclass(frozen=True)
@@ -49,8 +50,14 @@ class GuideOptions:
     keep: float = 1.0  # output = keep c render + (1 - keep c) solved on the synthesised views
     keep_floor: float = 0.5  # c in that mix is at least this where both inputs see the pixel
     refine_maps: bool = False  # sub-pixel refinement of the estimated maps (lfcl.disparity.refine_disparity)
+    # the render's row sampler: cubic | lanczos3 | auto (chosen once per light field from the
+    # inputs, lfcl.baselines.choose_interpolation; README "The render's interpolation")
+    interpolation: str = "auto"
 
     def __post_init__(self):
+        if self.interpolation not in ("auto",) + INTERPOLATIONS:
+            raise ValueError(f"GuideOptions.interpolation must be auto or one of {', '.join(INTERPOLATIONS)}, "
+                             f"got {self.interpolation!r}")
         for name in ("sigma", "adaptive", "strength"):
             check_number(f"GuideOptions.{name}", getattr(self, name), minimum=0)
         for name in ("single", "keep", "keep_floor"):
@@ -82,6 +89,15 @@ def noise_level(floats: np.ndarray) -> float:
     return float(np.median(np.abs(d)) / 0.6745 / np.sqrt(6.0))
 
 
+def resolve_interpolation(options: GuideOptions, floats: np.ndarray, maps: np.ndarray) -> GuideOptions:
+    """``options`` with ``interpolation="auto"`` replaced by the sampler these views and maps
+    choose (:func:`lfcl.baselines.choose_interpolation`); unchanged otherwise.  Called once
+    for the whole light field, so that bands solved apart (and Dask workers) render alike."""
+    if options.interpolation != "auto":
+        return options
+    return replace(options, interpolation=choose_interpolation(floats, maps))
+
+
 def _inverse_scale(scale: float | np.ndarray, channels: int) -> np.ndarray:
     per_channel = np.broadcast_to(np.asarray(scale, dtype=np.float64), (channels,))
     return (1.0 / np.where(per_channel > 0, per_channel, 1.0)).astype(np.float32)
@@ -95,13 +111,14 @@ def consistency_sigma(floats: np.ndarray, maps: np.ndarray, options: GuideOption
     (one figure for every band, so bands solved apart agree)."""
     if options.adaptive <= 0:
         return max(options.sigma, 1e-12)
+    options = resolve_interpolation(options, floats, maps)
     n, h = floats.shape[:2]
     rows = np.unique(np.linspace(0, h - 1, min(h, max_rows)).round().astype(int))
     inv = _inverse_scale(scale, floats.shape[-1])
     sub, sub_maps = floats[:, rows], maps[:, rows]
     diffs = []
     for i in range(n - 1):
-        pair = warp_pair(sub, sub_maps, i, 0.5)
+        pair = warp_pair(sub, sub_maps, i, 0.5, interpolation=options.interpolation)
         _, mix, _ = pair.blend()
         diffs.append((np.abs(pair.a - pair.b) * inv).mean(axis=-1)[mix])
     values = np.concatenate(diffs) if diffs else np.zeros(0)
@@ -116,13 +133,16 @@ def render_dense(floats: np.ndarray, maps: np.ndarray, dense_step: int, options:
     floats: (n, H, W, C) views; maps: (n, H, W) disparity in px between consecutive inputs;
     ``scale``: the data range, one per channel or for all (the channels' differences are
     measured relative to it, so HDR channels of any magnitude weigh alike); ``sigma``: the
-    photo-consistency scale (default :func:`consistency_sigma` of these rows).  Returns a
+    photo-consistency scale (default :func:`consistency_sigma` of these rows); an ``"auto"``
+    interpolation is chosen from these rows (the library resolves it once for the light field
+    first, :func:`resolve_interpolation`).  Returns a
     :class:`DenseRender`: values float32 (the inputs on rows 0, D, 2D, ...), confidence float32.
     """
     n, h, w, c = floats.shape
     dense = (n - 1) * dense_step + 1
     values = np.empty((dense, h, w, c), np.float32)
     inverse_scale = _inverse_scale(scale, c)
+    options = resolve_interpolation(options, floats, maps)
     if sigma is None:
         sigma = consistency_sigma(floats, maps, options, scale)
     differences = np.zeros((dense, h, w), np.float32)
@@ -132,7 +152,7 @@ def render_dense(floats: np.ndarray, maps: np.ndarray, dense_step: int, options:
         if k == 0:
             values[r] = floats[i]
             continue
-        pair = warp_pair(floats, maps, i, k / dense_step)
+        pair = warp_pair(floats, maps, i, k / dense_step, interpolation=options.interpolation)
         image, mix, _ = pair.blend()
         values[r] = image
         differences[r] = (np.abs(pair.a - pair.b) * inverse_scale).mean(axis=-1)

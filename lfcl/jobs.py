@@ -133,13 +133,18 @@ def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, dispar
     data_range = sigma = None
     norm: tuple[Any, Any] = (0.0, 1.0)
     if guided and sample is not None:
-        from .guide import consistency_sigma
+        from .guide import consistency_sigma, resolve_interpolation
 
         floats = to_float(sample)
         lo = floats.min(axis=(0, 1, 2))
         data_range = np.ptp(floats, axis=(0, 1, 2))
         norm = (lo, np.where(data_range > 0, data_range, 1.0))  # the matcher's channel scaling, for every band
-        sigma = consistency_sigma(floats, _maps(floats, search, settings, norm), settings.guide_options, data_range)
+        sample_maps = _maps(floats, search, settings, norm)
+        # the render's sampler, chosen once for the light field (every band and worker renders alike)
+        guide_options = resolve_interpolation(settings.guide_options, floats, sample_maps)
+        settings = settings.replace(guide_options=guide_options)
+        requested = requested.replace(guide_options=guide_options)
+        sigma = consistency_sigma(floats, sample_maps, guide_options, data_range)
         del floats
     del sample
 

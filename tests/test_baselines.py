@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lfcl.baselines import blend, dibr, fill_holes, forward_warp
+from lfcl.baselines import INTERPOLATIONS, blend, choose_interpolation, dibr, fill_holes, forward_warp
 from lfcl.disparity import disparity_maps, propagate_disparity
 from lfcl.metrics import psnr
 from lfcl.synthetic import make_scene
@@ -117,3 +117,31 @@ def test_fill_cracks_leaves_disocclusions_open():
     filled, ok = fill_cracks(d, valid)
     assert ok[0, 2] and abs(filled[0, 2] - 2.1) < 1e-12  # a crack inside one surface
     assert not ok[0, 5] and not ok[0, 6]  # a jump of 5 px across the hole: a disocclusion
+
+
+def _row(noise=0.0, n=5, rate=2, seed=4):
+    scene = make_scene(height=16, width=128, disparities=(0.4, 1.7), seed=seed)  # fractional: whole px hide the kernel
+    truth = scene.views(np.arange((n - 1) * rate + 1) / rate)
+    maps = np.stack([scene.disparity_map(p) for p in np.arange(n) * 1.0])
+    noisy = truth + np.random.default_rng(seed).normal(0, noise, truth.shape) if noise else truth
+    return truth, noisy[::rate], maps
+
+
+def test_the_render_samples_a_clean_texture_with_lanczos_and_noisy_inputs_with_cubic():
+    """Leave-one-out on the inputs picks the sampler that renders the left-out views better:
+    Lanczos-3 keeps a clean texture's fine detail at fractional shifts, Keys cubic smooths
+    independent noise (sigma 0.05 of the range)."""
+    for noise, expected in ((0.0, "lanczos3"), (0.05, "cubic")):
+        truth, inputs, maps = _row(noise)
+        assert choose_interpolation(inputs, maps) == expected
+        scores = {k: np.mean([psnr(v, t, 1.0) for v, t in zip(dibr(inputs, 2, maps, k)[1::2], truth[1::2])])
+                  for k in INTERPOLATIONS}
+        assert scores[expected] == max(scores.values())
+        np.testing.assert_array_equal(dibr(inputs, 2, maps, "auto"), dibr(inputs, 2, maps, expected))
+
+
+def test_the_render_interpolation_is_cubic_with_two_inputs_and_checked():
+    truth, inputs, maps = _row(n=2)
+    assert choose_interpolation(inputs, maps) == "cubic"
+    with pytest.raises(ValueError, match="interpolation must be one of cubic, lanczos3, got 'sinc'"):
+        dibr(inputs, 2, maps, "sinc")

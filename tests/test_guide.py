@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import lfcl
-from lfcl.baselines import dibr
+from lfcl.baselines import INTERPOLATIONS, choose_interpolation, dibr
 from lfcl.guide import GuideOptions, noise_level, render_dense
 from lfcl.metrics import psnr
 from lfcl.reference import SolverOptions, guided_data, solve
@@ -29,7 +29,7 @@ def test_render_is_the_dibr_view_and_trusts_only_what_both_inputs_agree_on():
     scene, truth, maps = _scene()
     inputs = truth[::4]
     values, conf, both = render_dense(inputs.astype(np.float64), maps, 4)
-    np.testing.assert_allclose(values, dibr(inputs.astype(np.float64), 4, maps), atol=1e-6)
+    np.testing.assert_allclose(values, dibr(inputs.astype(np.float64), 4, maps, "auto"), atol=1e-6)
     assert values.shape == truth.shape and conf.shape == truth.shape[:3]
     assert np.all(conf[::4] == 1) and conf.min() >= 0 and conf.max() <= 1
     # a background pixel far from the disc: both inputs see it and agree -> trusted
@@ -61,6 +61,7 @@ def test_the_render_keeps_at_least_the_floor_where_both_inputs_see_the_pixel():
     ("single", float("nan"), "GuideOptions.single must be a finite number, got nan"),
     ("sigma", -1.0, "GuideOptions.sigma must be >= 0, got -1.0"),
     ("strength", "high", "GuideOptions.strength must be a finite number, got 'high'"),
+    ("interpolation", "sinc", "GuideOptions.interpolation must be auto or one of cubic, lanczos3, got 'sinc'"),
 ])
 def test_guide_options_out_of_range_are_refused_naming_the_field(field, value, message):
     with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
@@ -139,3 +140,20 @@ def test_guide_maps_are_the_maps_a_run_without_maps_estimates():
     given = lfcl.reconstruct(inputs, 4, disparity=(0, 3), backend="numpy", quality="fast", disparity_maps=maps)
     own = lfcl.reconstruct(inputs, 4, disparity=(0, 3), backend="numpy", quality="fast")
     np.testing.assert_array_equal(given, own)
+
+
+def test_the_render_interpolation_is_chosen_once_for_the_light_field():
+    """"auto" resolves to the sampler choose_interpolation picks for the light field's inputs:
+    the reconstruction (three bands) equals the one with that sampler given; the other differs."""
+    rate = 2
+    scene = make_scene(height=12, width=128, disparities=(0.4, 1.7), seed=4)
+    truth = scene.views(np.arange(9) / rate)
+    maps = np.stack([scene.disparity_map(p) for p in np.arange(5) * 1.0])
+    inputs = truth[::rate]
+    chosen = choose_interpolation(inputs.astype(np.float64), maps)
+    other = next(k for k in INTERPOLATIONS if k != chosen)
+    run = {k: lfcl.reconstruct(inputs, rate, disparity=(0.4, 1.7), disparity_maps=maps, rows_per_block=4,
+                               guide_options=GuideOptions(interpolation=k), iterations=3)
+           for k in ("auto", chosen, other)}
+    np.testing.assert_array_equal(run["auto"], run[chosen])
+    assert not np.array_equal(run["auto"], run[other])
