@@ -4,9 +4,10 @@ synthetic scene, against the baselines of the ICIP 2015 paper.
 Each point is one reconstruction of a band of image rows (every R-th view in, the others
 are the truth) with one knob changed from lfcl's defaults; reported: mean and min PSNR of
 the left-out views (and per view), mean SSIM, seconds, device.  Baselines in the same
-table: linear blending, and DIBR (z-ordered 3-D warping of the two nearest inputs) with
-the ground-truth disparity where the scene has it (backgammon) and with lfcl's own
-per-pixel estimate everywhere.
+table: linear blending, and DIBR (z-ordered 3-D warping of the two nearest inputs, the
+inputs sampled with Keys cubic, and again with Lanczos-3) with the ground-truth disparity
+where the scene has it (backgammon) and with lfcl's own per-pixel estimate everywhere; the
+summary gives each preset's margin over the strongest of blending and both DIBRs.
 
     python bench/tradeoff.py                      # presets + baselines on every shared scene
     python bench/tradeoff.py --sweep              # every knob, on DEFAULT_SWEEP_CASES
@@ -59,6 +60,8 @@ PRESET_POINTS = ["today balanced", "fast", "balanced", "best", "balanced GT maps
 _GUIDE = dict(shear="lanczos6", lambda_max=0.5, guide="dibr",
               guide_options=GuideOptions(sigma=0.005, adaptive=4.0, keep=1.0), maps="estimated")
 
+_CUBIC_RENDER = GuideOptions(interpolation="cubic")
+
 POINTS = {
     # the defaults before the guided solve (commit 9919d92): unguided, Keys cubic shears
     "today balanced": dict(quality="balanced", shear="cubic", guide="none", frame="authors"),
@@ -67,6 +70,9 @@ POINTS = {
     "balanced": dict(quality="balanced", maps="estimated"),
     "best": dict(quality="best", maps="estimated"),
     "balanced GT maps": dict(quality="balanced", maps="ground truth"),
+    # the render's sampler: Keys cubic everywhere, the default before 2026-12-18's "auto"
+    "balanced cubic render": dict(quality="balanced", maps="estimated", guide_options=_CUBIC_RENDER),
+    "best cubic render": dict(quality="best", maps="estimated", guide_options=_CUBIC_RENDER),
     # the maps lfcl estimates itself from the band's inputs (what a run without maps uses), and DIBR with them
     "balanced in-band maps": dict(quality="balanced", maps="in-band estimated"),
     "balanced band frames": dict(quality="balanced", maps="estimated", frame_fit="band"),
@@ -176,12 +182,15 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
     out.append({"case": case, "point": "linear blending", "seconds": 0.0, **base, "device": "host"})
     print(f"{case}: disparity {disparity[0]:+.2f}..{disparity[1]:+.2f}; blend {base['psnr_mean']:.2f} dB", flush=True)
     for kind, m in maps.items():
-        t0 = time.perf_counter()
-        views = dibr(inputs, rate, m)
-        s = score(views, truth, rate)
-        out.append({"case": case, "point": f"DIBR ({kind} disparity)", "seconds": round(time.perf_counter() - t0, 3),
-                    **s, "device": "host"})
-        print(f"  {'DIBR (' + kind + ')':<26} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB", flush=True)
+        # the floor (Keys cubic sampling, as in 9919d92) and the same render with Lanczos-3
+        # sampling, stronger on the clean scenes: lfcl is compared with the stronger of the two
+        for sampler, label in (("cubic", "DIBR"), ("lanczos3", "DIBR Lanczos-3")):
+            t0 = time.perf_counter()
+            views = dibr(inputs, rate, m, sampler)
+            s = score(views, truth, rate)
+            out.append({"case": case, "point": f"{label} ({kind} disparity)",
+                        "seconds": round(time.perf_counter() - t0, 3), **s, "device": "host"})
+            print(f"  {label + ' (' + kind + ')':<26} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB", flush=True)
         if scene in LENSLET_SCENES:  # the same render with the detail neighbouring views share put back
             t0 = time.perf_counter()
             render = dibr(inputs.astype(np.float32), rate, m)  # unrounded: rounding twice costs 0.1-0.2 dB
@@ -230,18 +239,23 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
 
 
 COLOURS = {"linear blending": "C3", "DIBR (estimated disparity)": "C1", "DIBR (ground truth disparity)": "C2",
+           "DIBR Lanczos-3 (estimated disparity)": "C5", "DIBR Lanczos-3 (ground truth disparity)": "C6",
            "fast": "C9", "balanced": "C0", "best": "C4"}
 
 
 def summary_table(rows_out: list[dict]) -> list[str]:
     """One line per case: baselines (PSNR mean / min) and presets (PSNR mean / min, seconds)."""
     base = {"linear blending": "blend", "DIBR (estimated disparity)": "DIBR est.",
-            "DIBR (ground truth disparity)": "DIBR GT"}
+            "DIBR Lanczos-3 (estimated disparity)": "DIBR L3 est.", "DIBR (ground truth disparity)": "DIBR GT",
+            "DIBR Lanczos-3 (ground truth disparity)": "DIBR L3 GT"}
     if any(r["point"].startswith("DIBR lenslet") for r in rows_out):
         base["DIBR lenslet (estimated disparity)"] = "DIBR lenslet"
     base_cols = list(base)
     preset_cols = list(dict.fromkeys(r["point"] for r in rows_out if r["device"] != "host"))
-    head = ["case"] + list(base.values()) + [f"{p} (dB, s)" for p in preset_cols] + ["best/fast time"]
+    # the strongest baseline a user has with the same (estimated) maps: blending or either DIBR
+    strongest = ("linear blending", "DIBR (estimated disparity)", "DIBR Lanczos-3 (estimated disparity)")
+    head = (["case"] + list(base.values()) + [f"{p} (dB, s)" for p in preset_cols] + ["best/fast time"]
+            + [f"{p} - strongest" for p in ("fast", "balanced", "best") if p in preset_cols])
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for case in dict.fromkeys(r["case"] for r in rows_out):
         pts = {r["point"]: r for r in rows_out if r["case"] == case}
@@ -253,6 +267,9 @@ def summary_table(rows_out: list[dict]) -> list[str]:
             cells.append(f"{r['psnr_mean']:.2f} / {r['psnr_min']:.2f}, {r['seconds']:.1f}" if r else "-")
         ratio = (pts["best"]["seconds"] / pts["fast"]["seconds"]) if "best" in pts and "fast" in pts else None
         cells.append(f"{ratio:.1f}x" if ratio else "-")
+        top = max(pts[c]["psnr_mean"] for c in strongest if c in pts)
+        cells += [f"{pts[p]['psnr_mean'] - top:+.2f}" if p in pts else "-"
+                  for p in ("fast", "balanced", "best") if p in preset_cols]
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
