@@ -1,5 +1,6 @@
 """Full parallax on HCI Tower 4-D: rows-then-columns against columns-then-rows and their mean,
-against bilinear blending and DIBR in the grid, from every 2nd view (5 x 5 -> 9 x 9) and
+against bilinear blending and DIBR in the grid (inputs sampled with Keys cubic, and with
+Lanczos-3), from every 2nd view (5 x 5 -> 9 x 9) and
 every 4th (3 x 3 -> 9 x 9).
 
 A central window of the views (``--window``, default 96 x 96 px) keeps a run within the hour
@@ -12,6 +13,7 @@ mean and min PSNR of the synthesised views (RGB, peak 255), the mean over the vi
 input row, in an input column and in neither, and seconds.
 
     python bench/grid.py [--window 96] [--context 0] [--every 2,4] [--orders rows,columns,mean] [--quality balanced]
+                        [--render-interpolation auto]
 
 Output: bench/out/grid.json and bench/out/grid.md.
 """
@@ -29,8 +31,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from lfcl.baselines import blend_grid, dibr_grid  # noqa: E402
+from lfcl.baselines import INTERPOLATIONS, blend_grid, dibr_grid  # noqa: E402
 from lfcl.grid import mean_of_orders, reconstruct_grid  # noqa: E402
+from lfcl.guide import GuideOptions  # noqa: E402
 from lfcl.io import hci_disparity_range, read_grid  # noqa: E402
 from lfcl.metrics import psnr  # noqa: E402
 
@@ -69,6 +72,8 @@ def main(argv=None) -> int:
     ap.add_argument("--every", default="2,4")
     ap.add_argument("--orders", default="rows,columns,mean")
     ap.add_argument("--quality", default="balanced")
+    ap.add_argument("--render-interpolation", default="auto", choices=("auto",) + INTERPOLATIONS,
+                    help="lfcl's render sampler (auto: chosen per row and column of views)")
     args = ap.parse_args(argv)
     if not DATA.is_dir():
         print(f"{DATA} not found", file=sys.stderr)
@@ -84,6 +89,9 @@ def main(argv=None) -> int:
     truth = seen[:, :, c : c + args.window, c : c + args.window]  # what is scored
     cfg = hci_disparity_range(DATA)
     results = []
+    guide_options = GuideOptions(interpolation=args.render_interpolation)
+    lfcl_name = f"lfcl {args.quality}" + ("" if args.render_interpolation == "auto" else
+                                         f" ({args.render_interpolation} render)")
     for step in map(int, args.every.split(",")):
         inputs = seen[::step, ::step]
         rng = (cfg[0] * step, cfg[1] * step)
@@ -92,14 +100,19 @@ def main(argv=None) -> int:
               flush=True)
         rows = [("bilinear blending", lambda inputs=inputs, step=step: blend_grid(inputs, (step, step))),
                 ("DIBR (rows, then columns)",
-                 lambda inputs=inputs, step=step, search=search: dibr_grid(inputs, (step, step), search))]
+                 lambda inputs=inputs, step=step, search=search: dibr_grid(inputs, (step, step), search)),
+                # the same render with Lanczos-3 sampling (stronger on clean scenes): lfcl meets the stronger
+                ("DIBR Lanczos-3 (rows, then columns)",
+                 lambda inputs=inputs, step=step, search=search: dibr_grid(inputs, (step, step), search,
+                                                                           "lanczos3"))]
         orders = args.orders.split(",")
         for order in orders:
             if order == "mean" and {"rows", "columns"} <= set(orders):
                 continue  # computed below from the two passes already run: the same array, half the time
-            rows.append((f"lfcl {args.quality}, {order} first",
+            rows.append((f"{lfcl_name}, {order} first",
                          lambda order=order, inputs=inputs, step=step, rng=rng: reconstruct_grid(
-                             inputs, step, disparity=rng, disparity_v=rng, order=order, quality=args.quality)))
+                             inputs, step, disparity=rng, disparity_v=rng, order=order, quality=args.quality,
+                             guide_options=guide_options)))
         done: dict[str, tuple[np.ndarray, float]] = {}
         for name, fn in rows:
             t0 = time.perf_counter()
@@ -108,9 +121,9 @@ def main(argv=None) -> int:
             done[name] = (out, seconds)
             report(results, score(out, truth, step), step, name, seconds)
         if "mean" in orders and {"rows", "columns"} <= set(orders):
-            (a, ta), (b, tb) = done[f"lfcl {args.quality}, rows first"], done[f"lfcl {args.quality}, columns first"]
+            (a, ta), (b, tb) = done[f"{lfcl_name}, rows first"], done[f"{lfcl_name}, columns first"]
             out = mean_of_orders(a, b, inputs[:, :, c : c + args.window, c : c + args.window], (step, step))
-            report(results, score(out, truth, step), step, f"lfcl {args.quality}, mean of both", ta + tb)
+            report(results, score(out, truth, step), step, f"{lfcl_name}, mean of both", ta + tb)
     lines = [f"HCI Tower 4-D, central {args.window} x {args.window} window ({c} px context each side), "
              "PSNR mean / min of the synthesised views:",
              "", "| case | method | PSNR mean / min (dB) | seconds |", "|---|---|---|---|"]

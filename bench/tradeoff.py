@@ -70,6 +70,8 @@ POINTS = {
     "balanced": dict(quality="balanced", maps="estimated"),
     "best": dict(quality="best", maps="estimated"),
     "balanced GT maps": dict(quality="balanced", maps="ground truth"),
+    "balanced GT maps Lanczos-3 render": dict(quality="balanced", maps="ground truth",
+                                              guide_options=GuideOptions(interpolation="lanczos3")),
     # the render's sampler: Keys cubic everywhere, the default before 2026-12-18's "auto"
     "balanced cubic render": dict(quality="balanced", maps="estimated", guide_options=_CUBIC_RENDER),
     "best cubic render": dict(quality="best", maps="estimated", guide_options=_CUBIC_RENDER),
