@@ -206,6 +206,12 @@ def warp_pair(floats: np.ndarray, disparities: np.ndarray, i: int, t: float, clo
     return WarpedPair(a, b, va, vb, da, db, t)
 
 
+def spread_rows(height: int, max_rows: int) -> np.ndarray:
+    """Up to ``max_rows`` image row indices spread evenly over ``height`` rows: the sample
+    the light-field-wide choices (the render's sampler, the consistency scale) look at."""
+    return np.unique(np.linspace(0, height - 1, min(height, max_rows)).round().astype(int))
+
+
 def choose_interpolation(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> str:
     """The render's row sampler for a light field, from its inputs alone: each inner input
     rendered from its two neighbours (their maps doubled: two gaps) with each of
@@ -218,7 +224,7 @@ def choose_interpolation(floats: np.ndarray, disparities: np.ndarray, max_rows: 
     n, h = floats.shape[:2]
     if n < 3:
         return INTERPOLATIONS[0]
-    rows = np.unique(np.linspace(0, h - 1, min(h, max_rows)).round().astype(int))
+    rows = spread_rows(h, max_rows)
     sub, sub_maps = floats[:, rows], disparities[:, rows]
     errors = []
     for interpolation in INTERPOLATIONS:

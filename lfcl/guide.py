@@ -32,7 +32,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .baselines import INTERPOLATIONS, choose_interpolation, warp_pair
+from .baselines import INTERPOLATIONS, choose_interpolation, spread_rows, warp_pair
 from .checks import check_number
 
 __all__ = ["GuideOptions", "DenseRender", "render_dense", "consistency_sigma", "noise_level",
@@ -113,7 +113,7 @@ def consistency_sigma(floats: np.ndarray, maps: np.ndarray, options: GuideOption
         return max(options.sigma, 1e-12)
     options = resolve_interpolation(options, floats, maps)
     n, h = floats.shape[:2]
-    rows = np.unique(np.linspace(0, h - 1, min(h, max_rows)).round().astype(int))
+    rows = spread_rows(h, max_rows)
     inv = _inverse_scale(scale, floats.shape[-1])
     sub, sub_maps = floats[:, rows], maps[:, rows]
     diffs = []
