@@ -32,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from lfcl.baselines import INTERPOLATIONS, blend_grid, dibr_grid  # noqa: E402
-from lfcl.grid import mean_of_orders, reconstruct_grid  # noqa: E402
+from lfcl.grid import mean_of_orders, reconstruct_grid_with_info  # noqa: E402
 from lfcl.guide import GuideOptions  # noqa: E402
 from lfcl.io import hci_disparity_range, read_grid  # noqa: E402
 from lfcl.metrics import psnr  # noqa: E402
@@ -55,8 +55,19 @@ def score(out: np.ndarray, truth: np.ndarray, step: int) -> dict:
             **{f"psnr_{kind}": float(np.mean(values)) for kind, values in kinds.items()}}
 
 
+SAMPLERS: list[str] = []  # the render sampler of each lfcl grid run, in order (reported with its row)
+
+
+def lfcl_grid(inputs: np.ndarray, step: int, **kw) -> np.ndarray:
+    result = reconstruct_grid_with_info(inputs, step, **kw)
+    SAMPLERS.append(str(result.interpolation))
+    return result.views
+
+
 def report(results: list, s: dict, step: int, name: str, seconds: float) -> None:
     s.update(case=f"every {step}", method=name, seconds=round(seconds, 1))
+    if name.startswith("lfcl") and SAMPLERS:
+        s.update(render_interpolation=SAMPLERS[-1])
     results.append(s)
     print(f"  {name:34s} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB  {s['seconds']:7.1f} s  (views in input "
           f"rows {s['psnr_in_rows']:.2f}, in input columns {s['psnr_in_columns']:.2f}, "
@@ -110,7 +121,7 @@ def main(argv=None) -> int:
             if order == "mean" and {"rows", "columns"} <= set(orders):
                 continue  # computed below from the two passes already run: the same array, half the time
             rows.append((f"{lfcl_name}, {order} first",
-                         lambda order=order, inputs=inputs, step=step, rng=rng: reconstruct_grid(
+                         lambda order=order, inputs=inputs, step=step, rng=rng: lfcl_grid(
                              inputs, step, disparity=rng, disparity_v=rng, order=order, quality=args.quality,
                              guide_options=guide_options)))
         done: dict[str, tuple[np.ndarray, float]] = {}

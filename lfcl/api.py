@@ -295,13 +295,12 @@ def reconstruct_with_info(
     data_range = np.ptp(floats, axis=(0, 1, 2))
     sigma = None
     if maps is not None:
-        from .guide import consistency_sigma, resolve_interpolation
+        from .guide import light_field_guide
 
-        # the render's sampler, chosen once for the light field (every band renders alike)
-        guide_options = resolve_interpolation(settings.guide_options, floats, maps)
+        # the render's sampler and the consistency scale, once for the light field (every band renders alike)
+        guide_options, sigma = light_field_guide(settings.guide_options, floats, maps, data_range)
         settings = settings.replace(guide_options=guide_options)
         requested = requested.replace(guide_options=guide_options)
-        sigma = consistency_sigma(floats, maps, guide_options, data_range)
 
     def build(plan_: EPIPlan, settings_: Options, solver_=None) -> RowPass:
         return build_row_pass(plan_, settings_, channels=c, guided=guided, data_range=data_range, sigma=sigma,

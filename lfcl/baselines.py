@@ -18,6 +18,7 @@ is at x - d in view i + 1.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,7 +26,7 @@ import numpy as np
 from .epi import sample_rows
 
 __all__ = ["blend", "dibr", "blend_grid", "dibr_grid", "warp_pair", "WarpedPair", "forward_warp", "fill_holes",
-           "INTERPOLATIONS", "choose_interpolation"]
+           "INTERPOLATIONS", "choose_interpolation", "interpolation_errors", "choose_interpolation_for"]
 
 # the render's row samplers (lfcl.epi.sample_rows).  Lanczos-3 keeps more fine texture at
 # fractional shifts and is 0.01-0.32 dB stronger on the clean scenes of bench/tradeoff.py;
@@ -212,28 +213,49 @@ def spread_rows(height: int, max_rows: int) -> np.ndarray:
     return np.unique(np.linspace(0, height - 1, min(height, max_rows)).round().astype(int))
 
 
-def choose_interpolation(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> str:
-    """The render's row sampler for a light field, from its inputs alone: each inner input
-    rendered from its two neighbours (their maps doubled: two gaps) with each of
-    INTERPOLATIONS, on up to ``max_rows`` image rows spread over the image; the one with the
-    lower squared error, Keys cubic on a tie or with fewer than 3 inputs.  On the 11 cases of
-    bench/tradeoff.py it picks the kernel that renders the left-out views better on all but
-    Backgammon x4 (there 0.06 dB is lost); README "The render's interpolation"."""
+def interpolation_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> dict[str, float]:
+    """Leave-one-out squared error of each of INTERPOLATIONS on these inputs: each inner
+    input rendered from its two neighbours (their maps doubled: two gaps), on up to
+    ``max_rows`` image rows spread over the image, summed over the inner inputs (all zero
+    with fewer than 3 inputs).  Sums over several light fields (the rows and columns of a
+    grid) make one choice for all: :func:`choose_interpolation_for`."""
     floats = np.asarray(floats, dtype=np.float64)
     disparities = np.asarray(disparities, dtype=np.float64)
     n, h = floats.shape[:2]
+    errors = dict.fromkeys(INTERPOLATIONS, 0.0)
     if n < 3:
-        return INTERPOLATIONS[0]
+        return errors
     rows = spread_rows(h, max_rows)
     sub, sub_maps = floats[:, rows], disparities[:, rows]
-    errors = []
     for interpolation in INTERPOLATIONS:
-        error = 0.0
         for i in range(1, n - 1):
             pair = warp_pair(sub[[i - 1, i + 1]], 2 * sub_maps[[i - 1, i + 1]], 0, 0.5, interpolation=interpolation)
-            error += float(np.mean((pair.blend()[0] - sub[i]) ** 2))
-        errors.append(error)
-    return INTERPOLATIONS[int(np.argmin(errors))]  # argmin: the first (cubic) on a tie
+            errors[interpolation] += float(np.mean((pair.blend()[0] - sub[i]) ** 2))
+    return errors
+
+
+def _lowest(errors: dict[str, float]) -> str:
+    """The sampler with the lowest leave-one-out error; Keys cubic (the first) on a tie."""
+    return min(INTERPOLATIONS, key=lambda k: (errors[k], INTERPOLATIONS.index(k)))
+
+
+def choose_interpolation_for(light_fields: Iterable[tuple[np.ndarray, np.ndarray]], max_rows: int = 64) -> str:
+    """One sampler for several light fields, (views, maps) each (a grid's rows and columns):
+    their :func:`interpolation_errors` summed, Keys cubic on a tie."""
+    total = dict.fromkeys(INTERPOLATIONS, 0.0)
+    for floats, disparities in light_fields:
+        for kernel, error in interpolation_errors(floats, disparities, max_rows).items():
+            total[kernel] += error
+    return _lowest(total)
+
+
+def choose_interpolation(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> str:
+    """The render's row sampler for a light field, from its inputs alone
+    (:func:`interpolation_errors`): the one with the lower squared error, Keys cubic on a tie
+    or with fewer than 3 inputs.  On the 11 cases of bench/tradeoff.py it picks the kernel
+    that renders the left-out views better on all but Backgammon x4 (there 0.06 dB is lost);
+    README "The render's interpolation"."""
+    return _lowest(interpolation_errors(floats, disparities, max_rows))
 
 
 def dibr(views: np.ndarray, rate: int, disparities: np.ndarray, interpolation: str = "cubic") -> np.ndarray:

@@ -11,23 +11,33 @@ index grows (the HCI convention for both).
 
 ``order`` chooses rows-then-columns ("rows", the default, measured on HCI Tower 4-D: see the
 README), columns-then-rows ("columns"), or the mean of both ("mean", twice the time).
+A guided solve's render sampler (``GuideOptions.interpolation="auto"``) is chosen once for
+the grid, from its captured rows and columns together (:func:`grid_interpolation`), and
+every pass renders with it.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import time
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any, Union
 
 import numpy as np
 
-from .api import _parse_disparity, reconstruct_with_info
+from .api import _disparity_maps, _parse_disparity, reconstruct_with_info
+from .baselines import choose_interpolation_for
+from .options import Options
+from .pipeline import to_float
 
-__all__ = ["reconstruct_grid", "reconstruct_grid_with_info", "GridReconstruction", "parse_rates", "ORDERS"]
+__all__ = ["reconstruct_grid", "reconstruct_grid_with_info", "GridReconstruction", "parse_rates",
+           "grid_interpolation", "ORDERS"]
 
 ORDERS = ("rows", "columns", "mean")
 RateArg = Union[int, Sequence[int]]
+OPTION_NAMES = {f.name for f in dataclasses.fields(Options)}
 
 
 def parse_rates(rate: RateArg) -> tuple[int, int]:
@@ -57,6 +67,7 @@ class GridReconstruction:
     order: str
     seconds: float
     passes: list = field(default_factory=list)  # the Reconstruction of every row / column pass
+    interpolation: str | None = None  # the guided render's sampler, one for every pass (None: unguided)
 
     def positions(self) -> np.ndarray:
         """(rows, cols, 2) (row, column) of every output view in input-view units."""
@@ -97,6 +108,17 @@ def _pass_columns(grid: np.ndarray, rate: int, disparity, records: list, kw: dic
     return np.stack(out, axis=1)
 
 
+def grid_interpolation(lines: Iterable[tuple[np.ndarray, tuple[float, float]]], refine: bool = False) -> str:
+    """One render sampler for a whole grid, so that every pass renders alike: the
+    leave-one-out errors of its captured rows and columns summed
+    (:func:`lfcl.baselines.choose_interpolation_for`).  ``lines``: (views (n, H, W, C),
+    disparity range) of each captured row and each captured column (images transposed); their
+    maps are the ones their passes estimate.  A pass choosing alone sees one line: on HCI
+    Tower 4-D the column passes chose Keys cubic, the grid's sum Lanczos-3 (README "Grids")."""
+    return choose_interpolation_for((to_float(views), _disparity_maps(views, drange, None, refine))
+                                    for views, drange in lines if len(views) >= 3)
+
+
 def mean_of_orders(rows_first: np.ndarray, columns_first: np.ndarray, inputs: np.ndarray,
                    rates: tuple[int, int]) -> np.ndarray:
     """The mean of the two orders' dense grids in the inputs' dtype, the captured views exact."""
@@ -129,7 +151,7 @@ def reconstruct_grid_with_info(
     **options: Any,
 ) -> GridReconstruction:
     """Like :func:`reconstruct_grid`, returning a :class:`GridReconstruction` (the views, the
-    ranges used, every pass's :class:`lfcl.Reconstruction`, seconds)."""
+    ranges used, every pass's :class:`lfcl.Reconstruction`, the render sampler, seconds)."""
     start = time.perf_counter()
     arr = np.asarray(views)
     grey = arr.ndim == 4
@@ -149,6 +171,15 @@ def reconstruct_grid_with_info(
     dh = _parse_disparity(disparity) or (_estimate(arr[r // 2]) if c > 1 else (0.0, 0.0))
     dv = _parse_disparity(disparity_v) or (_estimate(_transposed(arr[:, c // 2])) if r > 1 else (0.0, 0.0))
     kw = dict(options, progress=progress)
+    settings = Options(**{k: v for k, v in options.items() if k in OPTION_NAMES})  # less backend, device, ...
+    interpolation = None
+    if settings.guide != "none":  # a guided solve: every pass renders with the grid's one sampler
+        interpolation = settings.guide_options.interpolation
+        if interpolation == "auto":
+            rows = ((row, dh) for row in arr) if rx > 1 else ()
+            columns = ((_transposed(arr[:, j]), dv) for j in range(c)) if ry > 1 else ()
+            interpolation = grid_interpolation(itertools.chain(rows, columns), settings.guide_options.refine_maps)
+        kw["guide_options"] = replace(settings.guide_options, interpolation=interpolation)
     records: list = []
 
     def rows_first() -> np.ndarray:
@@ -167,4 +198,4 @@ def reconstruct_grid_with_info(
         out = mean_of_orders(rows_first(), columns_first(), arr, (ry, rx))
     if grey:
         out = out[..., 0]
-    return GridReconstruction(out, (ry, rx), dh, dv, order, time.perf_counter() - start, records)
+    return GridReconstruction(out, (ry, rx), dh, dv, order, time.perf_counter() - start, records, interpolation)

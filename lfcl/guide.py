@@ -36,7 +36,7 @@ from .baselines import INTERPOLATIONS, choose_interpolation, spread_rows, warp_p
 from .checks import check_number
 
 __all__ = ["GuideOptions", "DenseRender", "render_dense", "consistency_sigma", "noise_level",
-           "resolve_interpolation"]
+           "resolve_interpolation", "light_field_guide"]
 
 
 @dataclass(frozen=True)
@@ -96,6 +96,16 @@ def resolve_interpolation(options: GuideOptions, floats: np.ndarray, maps: np.nd
     if options.interpolation != "auto":
         return options
     return replace(options, interpolation=choose_interpolation(floats, maps))
+
+
+def light_field_guide(options: GuideOptions, floats: np.ndarray, maps: np.ndarray,
+                      scale: float | np.ndarray = 1.0) -> tuple[GuideOptions, float]:
+    """What every band of a light field's guided solve shares, from its views and maps (or a
+    sample of their rows): the options with the render's sampler resolved
+    (:func:`resolve_interpolation`) and the photo-consistency scale
+    (:func:`consistency_sigma`)."""
+    options = resolve_interpolation(options, floats, maps)
+    return options, consistency_sigma(floats, maps, options, scale)
 
 
 def _inverse_scale(scale: float | np.ndarray, channels: int) -> np.ndarray:

@@ -17,7 +17,7 @@ import shutil
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -47,11 +47,12 @@ from .stream import (
     bands,
     current_rss_bytes,
     peak_rss_bytes,
+    sample_columns,
     sample_rows,
     write_from_store,
 )
 
-__all__ = ["RowJob", "GridJob", "run_row", "run_pass", "run_grid", "MAP_CONTEXT"]
+__all__ = ["RowJob", "GridJob", "run_row", "run_pass", "run_grid", "grid_sampler", "MAP_CONTEXT"]
 
 MAP_CONTEXT = 8  # image rows above and below a band for the disparity matcher's windows
 
@@ -129,22 +130,18 @@ def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, dispar
     spectra = plan_spectra(plan, settings.frame, settings.frame_density, settings.dual)
     solver_opts = solver_options(settings)
     solver = make_solver(backend, device, plan, solver_opts, settings.precision) if client is None else None
-    search = int(math.ceil(max(abs(drange[0]), abs(drange[1])))) + 2
+    search = _search(drange)
     data_range = sigma = None
     norm: tuple[Any, Any] = (0.0, 1.0)
     if guided and sample is not None:
-        from .guide import consistency_sigma, resolve_interpolation
+        from .guide import light_field_guide
 
-        floats = to_float(sample)
-        lo = floats.min(axis=(0, 1, 2))
+        floats, norm, sample_maps = _sample_maps(sample, drange, settings)
         data_range = np.ptp(floats, axis=(0, 1, 2))
-        norm = (lo, np.where(data_range > 0, data_range, 1.0))  # the matcher's channel scaling, for every band
-        sample_maps = _maps(floats, search, settings, norm)
-        # the render's sampler, chosen once for the light field (every band and worker renders alike)
-        guide_options = resolve_interpolation(settings.guide_options, floats, sample_maps)
+        # the render's sampler and the consistency scale, once for the light field (every band and worker alike)
+        guide_options, sigma = light_field_guide(settings.guide_options, floats, sample_maps, data_range)
         settings = settings.replace(guide_options=guide_options)
         requested = requested.replace(guide_options=guide_options)
-        sigma = consistency_sigma(floats, sample_maps, guide_options, data_range)
         del floats
     del sample
 
@@ -246,6 +243,10 @@ def run_grid(files: Sequence[Sequence[Path]], out_dir: Path, names: Sequence[Seq
 
     start = time.perf_counter()
     ry, rx = rates
+    settings = Options(**(options or {}))
+    if settings.guide != "none" and settings.guide_options.interpolation == "auto":  # one sampler for all passes
+        chosen = grid_sampler(files, window, rates, disparity, disparity_v, settings)
+        options = dict(options or {}, guide_options=replace(settings.guide_options, interpolation=chosen))
     work = out_dir / WORK_DIR
     r = len(files)
     row_jobs, row_stores = [], []
@@ -294,6 +295,45 @@ def _copy_to_store(files: Sequence[Path], root: Path, window, resume: bool) -> W
                 done.add((y0, y1))
         store.mark_done(done)
     return store
+
+
+def _search(drange: tuple[float, float]) -> int:
+    """The matcher's search radius for a range: whole px beyond its extremes, plus 2."""
+    return int(math.ceil(max(abs(drange[0]), abs(drange[1])))) + 2
+
+
+def _sample_maps(sample: np.ndarray, drange: tuple[float, float], settings: Options):
+    """A sample of rows as floats, the matcher's channel scaling (lo, span) every band of the
+    pass shares, and the sample's maps."""
+    floats = to_float(sample)
+    lo = floats.min(axis=(0, 1, 2))
+    span = np.ptp(floats, axis=(0, 1, 2))
+    norm = (lo, np.where(span > 0, span, 1.0))
+    return floats, norm, _maps(floats, _search(drange), settings, norm)
+
+
+def grid_sampler(files: Sequence[Sequence[Path]], window, rates: tuple[int, int], disparity, disparity_v,
+                 settings: Options) -> str:
+    """The render sampler of a streamed grid, one for every pass (as
+    :func:`lfcl.grid.grid_interpolation` in memory): leave-one-out on the samples of every
+    captured row (when there is a horizontal rate) and every captured column (vertical),
+    each range given or estimated from its sample as its pass does, errors summed."""
+    from .baselines import choose_interpolation_for
+    from .disparity import estimate_disparity
+
+    ry, rx = rates
+    samples = ([(lambda i=i: sample_rows(BandReader(files[i], window)), disparity)
+                for i in range(len(files)) if rx > 1 and len(files[i]) >= 3] +
+               [(lambda j=j: sample_columns(BandReader([row[j] for row in files], window)), disparity_v)
+                for j in range(len(files[0])) if ry > 1 and len(files) >= 3])
+
+    def lines():
+        for read, given in samples:
+            sample = read()
+            floats, _, maps = _sample_maps(sample, _parse_disparity(given) or estimate_disparity(sample), settings)
+            yield floats, maps
+
+    return choose_interpolation_for(lines())
 
 
 def _maps(floats: np.ndarray, search: int, settings: Options, norm) -> np.ndarray:

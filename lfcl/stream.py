@@ -30,8 +30,8 @@ from pathlib import Path
 import numpy as np
 
 __all__ = [
-    "BandReader", "StoreColumns", "RollingReader", "WorkStore", "sample_rows", "band_rows", "peak_rss_bytes",
-    "current_rss_bytes", "write_from_store", "default_memory", "parse_memory", "WORK_DIR",
+    "BandReader", "StoreColumns", "RollingReader", "WorkStore", "sample_rows", "sample_columns", "band_rows",
+    "peak_rss_bytes", "current_rss_bytes", "write_from_store", "default_memory", "parse_memory", "WORK_DIR",
 ]
 
 WORK_DIR = ".lfcl-work"
@@ -407,4 +407,18 @@ def sample_rows(source, rows: int = 256) -> np.ndarray:
             sel = keep[(keep >= y0) & (keep < y1)]
             out[:, i : i + len(sel)] = band[:, sel - y0]
             i += len(sel)
+    return out
+
+
+def sample_columns(source, columns: int = 256) -> np.ndarray:
+    """Every k-th image column of the views (at most ``columns``), each image transposed:
+    (n, k, H, C), the sample :func:`sample_rows` takes of the same views read as
+    :class:`StoreColumns`, here read from the images' rows in one forward pass (a grid's
+    captured columns, before any pass has stored them)."""
+    with source as reader:
+        step = max(1, reader.width // columns)
+        keep = np.arange(0, reader.width, step)
+        out = np.empty((len(reader.files), len(keep), reader.height, reader.channels), reader.dtype)
+        for y0, y1 in bands(reader.height, 64):
+            out[:, :, y0:y1] = np.swapaxes(reader.read(y0, y1)[:, :, keep], 1, 2)
     return out

@@ -98,3 +98,52 @@ def test_the_cli_reconstructs_and_evaluates_a_numbered_grid(tmp_path):
     assert report["psnr_mean"] > base + 1.0
     # a row of views takes one rate
     assert main(["reconstruct", str(folder), "-o", str(tmp_path / "x"), "--rate", "2x4"]) == 2
+
+
+def _anisotropic_grid():
+    """One clean layer, 1.3 px between input columns (fractional: Lanczos-3 renders the rows
+    better) and 1 px between input rows (near-whole: the columns alone prefer Keys cubic)."""
+    scene = make_scene(height=32, width=48, disparities=(1.3,), seed=3, max_frequency=0.4)
+    truth = scene.grid(np.arange(5) / 2 / 1.3, np.arange(5) / 2)
+    return truth[::2, ::2], (1.0, 1.6), (0.7, 1.3)
+
+
+def test_a_grid_renders_every_pass_with_one_sampler_from_all_its_rows_and_columns():
+    from lfcl.api import guide_maps
+    from lfcl.baselines import choose_interpolation
+    from lfcl.grid import _transposed
+    from lfcl.guide import GuideOptions
+
+    inputs, dh, dv = _anisotropic_grid()
+    alone = {"rows": {choose_interpolation(row, guide_maps(row, dh)) for row in inputs},
+             "columns": {choose_interpolation(col, guide_maps(col, dv))
+                         for col in (_transposed(inputs[:, j]) for j in range(3))}}
+    assert alone == {"rows": {"lanczos3"}, "columns": {"cubic"}}  # each line alone disagrees
+    kw = dict(disparity=dh, disparity_v=dv, backend="numpy", quality="fast")
+    result = reconstruct_grid_with_info(inputs, 2, **kw)
+    assert result.interpolation == "lanczos3"  # the rows' gain outweighs the columns' (summed errors)
+    assert {p.settings.guide_options.interpolation for p in result.passes} == {"lanczos3"}
+    forced = reconstruct_grid(inputs, 2, guide_options=GuideOptions(interpolation="lanczos3"), **kw)
+    np.testing.assert_array_equal(result.views, forced)
+    assert reconstruct_grid_with_info(inputs, 2, guide="none", iterations=2, **kw).interpolation is None
+
+
+def test_the_streamed_grid_renders_every_pass_with_the_grid_sampler(tmp_path):
+    from lfcl.io import write_image
+    from lfcl.jobs import grid_sampler, run_grid
+    from lfcl.options import Options
+
+    inputs, dh, dv = _anisotropic_grid()
+    files = []
+    for i in range(3):
+        files.append([])
+        for j in range(3):
+            files[i].append(tmp_path / f"in_{i}{j}.png")
+            write_image(files[i][j], np.rint(inputs[i, j] * 255).astype(np.uint8))
+    assert grid_sampler(files, None, (2, 2), dh, dv, Options()) == "lanczos3"
+    names = [[f"{i}{j}.png" for j in range(5)] for i in range(5)]
+    job = run_grid(files, tmp_path / "out", names, (2, 2), disparity=dh, disparity_v=dv, backend="numpy",
+                   options={"quality": "fast"})
+    assert len(job.columns) == 5 and {p.settings.guide_options.interpolation for p in job.rows + job.columns} == \
+        {"lanczos3"}
+    assert (tmp_path / "out" / "22.png").is_file()
