@@ -26,7 +26,8 @@ import numpy as np
 from .epi import sample_rows
 
 __all__ = ["blend", "dibr", "blend_grid", "dibr_grid", "warp_pair", "WarpedPair", "forward_warp", "fill_holes",
-           "INTERPOLATIONS", "choose_interpolation", "interpolation_errors", "choose_interpolation_for"]
+           "INTERPOLATIONS", "choose_interpolation", "interpolation_errors", "choose_interpolation_for",
+           "SamplerEvidence"]
 
 # the render's row samplers (lfcl.epi.sample_rows).  Lanczos-3 keeps more fine texture at
 # fractional shifts and is 0.01-0.32 dB stronger on the clean scenes of bench/tradeoff.py;
@@ -213,49 +214,82 @@ def spread_rows(height: int, max_rows: int) -> np.ndarray:
     return np.unique(np.linspace(0, height - 1, min(height, max_rows)).round().astype(int))
 
 
-def interpolation_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> dict[str, float]:
-    """Leave-one-out squared error of each of INTERPOLATIONS on these inputs: each inner
-    input rendered from its two neighbours (their maps doubled: two gaps), on up to
-    ``max_rows`` image rows spread over the image, summed over the inner inputs (all zero
-    with fewer than 3 inputs).  Sums over several light fields (the rows and columns of a
-    grid) make one choice for all: :func:`choose_interpolation_for`."""
+WHOLE_PIXEL = 0.1  # px: a shift this close to a whole number samples the inputs as they are, either kernel
+INFORMATIVE = 0.1  # the least share of the leave-one-out's pixels at fractional shifts for it to decide
+# Keys cubic must beat Lanczos-3 by this share of the error: the leave-one-out spans two gaps, so
+# its maps err more than the render's and the smoother kernel gains there more than between
+# neighbours (where cubic won it by 0.1-0.3 %, Amethyst x8, Backgammon x4, Tower 4-D's columns,
+# Lanczos-3 rendered the left-out views better; by 1.5 %, Lytro, cubic did: README)
+CUBIC_MARGIN = 0.01
+
+
+@dataclass
+class SamplerEvidence:
+    """What the inputs say about the render's sampler (:func:`interpolation_errors`): the
+    leave-one-out squared error of each kernel summed over the pixels whose shift is
+    fractional (``pixels`` of them, of ``sampled``), where the kernels differ."""
+
+    errors: dict[str, float]
+    pixels: int
+    sampled: int
+
+    def __add__(self, other: SamplerEvidence) -> SamplerEvidence:
+        return SamplerEvidence({k: self.errors[k] + other.errors[k] for k in INTERPOLATIONS},
+                               self.pixels + other.pixels, self.sampled + other.sampled)
+
+    def choice(self) -> str:
+        """Lanczos-3 unless the inputs show Keys cubic rendering them better; also where the
+        evidence is too thin (fewer
+        than 3 inputs, or shifts nearly all whole pixels: a whole-pixel leave-one-out cannot
+        show how a kernel renders the views between, at fractional shifts, where Lanczos-3
+        keeps more detail: the disparity sweep's whole-pixel points lost ~4 dB with cubic);
+        Keys cubic where its error is lower by more than CUBIC_MARGIN."""
+        if self.pixels == 0 or self.pixels < INFORMATIVE * self.sampled:
+            return "lanczos3"
+        return "cubic" if self.errors["cubic"] < (1 - CUBIC_MARGIN) * self.errors["lanczos3"] else "lanczos3"
+
+
+def interpolation_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> SamplerEvidence:
+    """Leave-one-out on these inputs for each of INTERPOLATIONS: each inner input rendered
+    from its two neighbours (their maps doubled: two gaps, so each neighbour moves by the
+    input's own disparity), on up to ``max_rows`` image rows spread over the image; the
+    squared error summed over the pixels whose disparity is more than WHOLE_PIXEL from a whole
+    number.  Evidence from several light fields adds up (``+``: a grid's rows and columns
+    make one choice for all, :func:`choose_interpolation_for`)."""
     floats = np.asarray(floats, dtype=np.float64)
     disparities = np.asarray(disparities, dtype=np.float64)
     n, h = floats.shape[:2]
-    errors = dict.fromkeys(INTERPOLATIONS, 0.0)
+    evidence = SamplerEvidence(dict.fromkeys(INTERPOLATIONS, 0.0), 0, 0)
     if n < 3:
-        return errors
+        return evidence
     rows = spread_rows(h, max_rows)
     sub, sub_maps = floats[:, rows], disparities[:, rows]
-    for interpolation in INTERPOLATIONS:
-        for i in range(1, n - 1):
+    for i in range(1, n - 1):
+        fractional = np.abs(sub_maps[i] - np.rint(sub_maps[i])) > WHOLE_PIXEL
+        errors = {}
+        for interpolation in INTERPOLATIONS:
             pair = warp_pair(sub[[i - 1, i + 1]], 2 * sub_maps[[i - 1, i + 1]], 0, 0.5, interpolation=interpolation)
-            errors[interpolation] += float(np.mean((pair.blend()[0] - sub[i]) ** 2))
-    return errors
-
-
-def _lowest(errors: dict[str, float]) -> str:
-    """The sampler with the lowest leave-one-out error; Keys cubic (the first) on a tie."""
-    return min(INTERPOLATIONS, key=lambda k: (errors[k], INTERPOLATIONS.index(k)))
+            squared = (pair.blend()[0] - sub[i]) ** 2
+            errors[interpolation] = float(squared[fractional].sum())
+        evidence = evidence + SamplerEvidence(errors, int(fractional.sum()), fractional.size)
+    return evidence
 
 
 def choose_interpolation_for(light_fields: Iterable[tuple[np.ndarray, np.ndarray]], max_rows: int = 64) -> str:
     """One sampler for several light fields, (views, maps) each (a grid's rows and columns):
-    their :func:`interpolation_errors` summed, Keys cubic on a tie."""
-    total = dict.fromkeys(INTERPOLATIONS, 0.0)
+    their :func:`interpolation_errors` added up, then :meth:`SamplerEvidence.choice`."""
+    total = SamplerEvidence(dict.fromkeys(INTERPOLATIONS, 0.0), 0, 0)
     for floats, disparities in light_fields:
-        for kernel, error in interpolation_errors(floats, disparities, max_rows).items():
-            total[kernel] += error
-    return _lowest(total)
+        total = total + interpolation_errors(floats, disparities, max_rows)
+    return total.choice()
 
 
 def choose_interpolation(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> str:
     """The render's row sampler for a light field, from its inputs alone
-    (:func:`interpolation_errors`): the one with the lower squared error, Keys cubic on a tie
-    or with fewer than 3 inputs.  On the 11 cases of bench/tradeoff.py it picks the kernel
-    that renders the left-out views better on all but Backgammon x4 (there 0.06 dB is lost);
-    README "The render's interpolation"."""
-    return _lowest(interpolation_errors(floats, disparities, max_rows))
+    (:func:`interpolation_errors`, :meth:`SamplerEvidence.choice`): the kernel with the lower
+    leave-one-out error at fractional shifts (cubic by a margin), Lanczos-3 where the inputs
+    cannot tell (fewer than 3, or whole-pixel shifts).  README "The render's interpolation"."""
+    return interpolation_errors(floats, disparities, max_rows).choice()
 
 
 def dibr(views: np.ndarray, rate: int, disparities: np.ndarray, interpolation: str = "cubic") -> np.ndarray:

@@ -140,8 +140,36 @@ def test_the_render_samples_a_clean_texture_with_lanczos_and_noisy_inputs_with_c
         np.testing.assert_array_equal(dibr(inputs, 2, maps, "auto"), dibr(inputs, 2, maps, expected))
 
 
-def test_the_render_interpolation_is_cubic_with_two_inputs_and_checked():
+def test_inputs_that_cannot_tell_leave_the_render_to_lanczos3():
+    """With whole-pixel disparities every kernel renders the inputs from each other exactly
+    (no evidence: no pixel counts), yet the views between are fractional shifts, where
+    Lanczos-3 keeps the detail; with two inputs there is no leave-one-out at all."""
+    from lfcl.baselines import interpolation_errors
+    from lfcl.synthetic import layer_views
+
+    truth = layer_views(2.0, 3, 4, "broadband")[..., None]
+    inputs, maps = truth[::4], np.full((3, *truth.shape[1:3]), 2.0)
+    evidence = interpolation_errors(inputs, maps)
+    assert evidence.pixels == 0 and evidence.sampled > 0 and evidence.choice() == "lanczos3"
+    scores = {k: np.mean([psnr(v[:, 8:-8], t[:, 8:-8], 1.0) for v, t in zip(dibr(inputs, 4, maps, k), truth)
+                          if not np.array_equal(v, t)]) for k in INTERPOLATIONS}
+    assert scores["lanczos3"] > scores["cubic"] + 1.0
     truth, inputs, maps = _row(n=2)
-    assert choose_interpolation(inputs, maps) == "cubic"
+    assert choose_interpolation(inputs, maps) == "lanczos3"
     with pytest.raises(ValueError, match="interpolation must be one of cubic, lanczos3, got 'sinc'"):
         dibr(inputs, 2, maps, "sinc")
+
+
+def test_cubic_needs_a_clear_margin_and_enough_fractional_pixels():
+    from lfcl.baselines import CUBIC_MARGIN, INFORMATIVE, SamplerEvidence
+
+    def choice(cubic, pixels=100, sampled=100):
+        return SamplerEvidence({"cubic": cubic, "lanczos3": 1.0}, pixels, sampled).choice()
+
+    assert choice(1 - 2 * CUBIC_MARGIN) == "cubic"
+    assert choice(1 - CUBIC_MARGIN / 2) == "lanczos3"  # within the two-gap test's bias toward smoothing
+    assert choice(1.2) == "lanczos3"
+    assert choice(0.5, pixels=int(INFORMATIVE * 100) - 1) == "lanczos3"  # too few pixels tell the kernels apart
+    total = SamplerEvidence({"cubic": 0.5, "lanczos3": 1.0}, 50, 100) + SamplerEvidence({"cubic": 0.0, "lanczos3": 0.0},
+                                                                                        0, 100)
+    assert (total.pixels, total.sampled, total.choice()) == (50, 200, "cubic")

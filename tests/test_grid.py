@@ -100,12 +100,21 @@ def test_the_cli_reconstructs_and_evaluates_a_numbered_grid(tmp_path):
     assert main(["reconstruct", str(folder), "-o", str(tmp_path / "x"), "--rate", "2x4"]) == 2
 
 
-def _anisotropic_grid():
-    """One clean layer, 1.3 px between input columns (fractional: Lanczos-3 renders the rows
-    better) and 1 px between input rows (near-whole: the columns alone prefer Keys cubic)."""
-    scene = make_scene(height=32, width=48, disparities=(1.3,), seed=3, max_frequency=0.4)
-    truth = scene.grid(np.arange(5) / 2 / 1.3, np.arange(5) / 2)
-    return truth[::2, ::2], (1.0, 1.6), (0.7, 1.3)
+def _anisotropic_grid(noise=0.01, seed=3, size=(32, 48)):
+    """A noisy texture, fine along x and smooth along y, 1.3 px between inputs both ways: the
+    rows' fine detail wants Lanczos-3, the columns (smooth along their EPIs' x) only see the
+    noise and want Keys cubic alone; the rows' gain is the larger."""
+    rng = np.random.default_rng(seed)
+    fx = rng.uniform(0.05, 0.4, 12) * rng.choice([-1, 1], 12)
+    fy, phase = rng.uniform(-0.04, 0.04, 12), rng.uniform(0, 2 * np.pi, 12)
+    y, x = np.mgrid[0 : size[0], 0 : size[1]].astype(np.float64)
+    inputs = np.empty((3, 3, *size, 1), np.float32)
+    for i in range(3):
+        for j in range(3):
+            texture = sum(np.cos(2 * np.pi * (a * (x + 1.3 * j) + b * (y + 1.3 * i)) + p)
+                          for a, b, p in zip(fx, fy, phase))
+            inputs[i, j, ..., 0] = 0.5 + texture / 24 + rng.normal(0, noise, size)
+    return inputs, (1.0, 1.6), (1.0, 1.6)
 
 
 def test_a_grid_renders_every_pass_with_one_sampler_from_all_its_rows_and_columns():
