@@ -78,8 +78,8 @@ def figure(results: list[dict], path: Path) -> None:
                              squeeze=False)
     for r in results:
         ax = axes[textures.index(r["texture"])][dense.index(r["dense_step"])]
-        for name, values in r["psnr"].items():
-            ax.plot(r["disparities"], values, ".-", lw=1, ms=3, label=name)
+        for name, values in r["psnr"].items():  # one colour per variant in every panel
+            ax.plot(r["disparities"], values, ".-", lw=1, ms=3, label=name, color=f"C{list(VARIANTS).index(name)}")
         ax.set_title(f"D = {r['dense_step']}, {r['texture']} texture", fontsize=8)
         ax.set_xlabel("disparity between inputs (px)", fontsize=7)
         ax.set_ylabel("PSNR left-out views (dB)", fontsize=7)
