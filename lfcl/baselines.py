@@ -218,8 +218,8 @@ WHOLE_PIXEL = 0.1  # px: a shift this close to a whole number samples the inputs
 INFORMATIVE = 0.1  # the least share of the leave-one-out's pixels at fractional shifts for it to decide
 # Keys cubic must beat Lanczos-3 by this share of the error: the leave-one-out spans two gaps, so
 # its maps err more than the render's and the smoother kernel gains there more than between
-# neighbours (where cubic won it by 0.1-0.3 %, Amethyst x8, Backgammon x4, Tower 4-D's columns,
-# Lanczos-3 rendered the left-out views better; by 1.5 %, Lytro, cubic did: README)
+# neighbours (where cubic won it by 0.1-0.3 %, Amethyst x8 and Backgammon x4, Lanczos-3 rendered
+# the left-out views better; by 1.5 %, Lytro, cubic did: README)
 CUBIC_MARGIN = 0.01
 
 

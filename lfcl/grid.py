@@ -114,7 +114,7 @@ def grid_interpolation(lines: Iterable[tuple[np.ndarray, tuple[float, float]]], 
     (:func:`lfcl.baselines.choose_interpolation_for`).  ``lines``: (views (n, H, W, C),
     disparity range) of each captured row and each captured column (images transposed); their
     maps are the ones their passes estimate.  A pass choosing alone sees one line: on HCI
-    Tower 4-D the column passes chose Keys cubic, the grid's sum Lanczos-3 (README "Grids")."""
+    Tower 4-D the column passes chose Keys cubic, the grid's sum Lanczos-3 (README "Full parallax")."""
     return choose_interpolation_for((to_float(views), _disparity_maps(views, drange, None, refine))
                                     for views, drange in lines if len(views) >= 3)
 
