@@ -22,7 +22,7 @@ from .guide import GuideOptions
 from .options import FFT_SIZES, FRAME_FITS, FRAME_WINDOW, FRAMES, GUIDES, INITS, METHODS, PRECISIONS, SCHEDULES, SHEARS
 from .presets import DEFAULT_QUALITY, QUALITIES
 from .solvers import BACKENDS
-from .stream import default_memory, parse_memory
+from .stream import parse_memory
 
 MANIFEST = "manifest.json"
 
@@ -368,7 +368,7 @@ def cmd_reconstruct_row(args) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     if (out_dir / MANIFEST).exists():
         (out_dir / MANIFEST).unlink()  # the folder is being rewritten: an old manifest would lie about it
-    memory = parse_memory(args.memory) if args.memory else default_memory()
+    memory = parse_memory(args.memory) if args.memory else None  # None: lfcl.jobs resolves the default
     client = _client(args)
     settings = dict(solver_settings(args), rows_per_block=args.band_rows)
     key = {"input": [str(f.resolve()) for f in folder.files], "rate": args.rate, "window": [rows.start, rows.stop,
@@ -471,7 +471,7 @@ def cmd_reconstruct_grid(args) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     if (out_dir / MANIFEST).exists():
         (out_dir / MANIFEST).unlink()
-    memory = parse_memory(args.memory) if args.memory else default_memory()
+    memory = parse_memory(args.memory) if args.memory else None  # None: lfcl.jobs resolves the default
     client = _client(args)
     key = {"input": [str(f.resolve()) for row in folder.files for f in row], "rate": [ry, rx],
            "window": [rows.start, rows.stop, cols.start, cols.stop]}

@@ -46,6 +46,7 @@ from .stream import (
     band_rows,
     bands,
     current_rss_bytes,
+    default_memory,
     peak_rss_bytes,
     sample_columns,
     sample_rows,
@@ -79,12 +80,14 @@ class RowJob:
 
 def run_row(files: Sequence[Path], out_dir: Path, names: Sequence[str], rate: int, *, disparity=None,
             disparity_source: str = "given", backend: str | None = None, device: Any = None,
-            memory: int = int(2e9), resume: bool = False, progress: bool = False, client=None,
+            memory: int | None = None, resume: bool = False, progress: bool = False, client=None,
             options: dict | None = None, key: dict | None = None, window: tuple[slice, slice] | None = None) -> RowJob:
     """Reconstruct the row of views in ``files`` into ``out_dir/names`` (see the module docstring).
 
     ``client``: a ``distributed.Client`` to solve the bands on (None: here).  ``key``:
     what identifies this job for ``resume`` (the CLI passes the input and its arguments).
+    ``memory``: bytes the whole process may hold (None: :func:`lfcl.stream.default_memory`,
+    a quarter of the available memory and at most 8 GB, as the CLI without ``--memory``).
     """
     from tqdm import tqdm
 
@@ -103,7 +106,7 @@ def run_row(files: Sequence[Path], out_dir: Path, names: Sequence[str], rate: in
 
 
 def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, disparity_source: str = "given",
-             backend: str | None = None, device: Any = None, memory: int = int(2e9), resume: bool = False,
+             backend: str | None = None, device: Any = None, memory: int | None = None, resume: bool = False,
              progress: bool = False, client=None, options: dict | None = None, key: dict | None = None,
              label: str = "lfcl") -> tuple[RowJob, WorkStore]:
     """One row pass: the views of ``open_source()`` (a :class:`BandReader` or
@@ -112,6 +115,7 @@ def run_pass(open_source, store_root: Path, rate: int, *, disparity=None, dispar
     from tqdm import tqdm
 
     start = time.perf_counter()
+    memory = default_memory() if memory is None else memory
     settings = Options(**(options or {}))
     with open_source() as probe:
         h, w, c, dtype, n = probe.height, probe.width, probe.channels, probe.dtype, len(probe.files)
@@ -232,16 +236,18 @@ class GridJob:
 
 def run_grid(files: Sequence[Sequence[Path]], out_dir: Path, names: Sequence[Sequence[str]], rates: tuple[int, int],
              *, disparity=None, disparity_v=None, backend: str | None = None, device: Any = None,
-             memory: int = int(2e9), resume: bool = False, progress: bool = False, client=None,
+             memory: int | None = None, resume: bool = False, progress: bool = False, client=None,
              options: dict | None = None, key: dict | None = None,
              window: tuple[slice, slice] | None = None) -> GridJob:
     """A grid of views, streamed: every captured row through the row pass into a work store,
     then every column of the dense rows (read from those stores as transposed bands) into a
     second one, then the images (rows first: TPAMI 2018 Fig. 6a).  Memory is bounded as for a
-    row; each pass resumes on its own."""
+    row; each pass resumes on its own.  ``memory``: as for :func:`run_row`, one value for
+    every pass."""
     from tqdm import tqdm
 
     start = time.perf_counter()
+    memory = default_memory() if memory is None else memory
     ry, rx = rates
     settings = Options(**(options or {}))
     if settings.guide != "none" and settings.guide_options.interpolation == "auto":  # one sampler for all passes

@@ -175,6 +175,25 @@ def test_memory_budgets_are_parsed_and_checked(row_folder, tmp_path, capsys):
     assert "too little" in capsys.readouterr().err
 
 
+def test_the_library_default_budget_is_the_command_lines_not_a_fixed_2gb(row_folder, tmp_path, monkeypatch):
+    # A caller's process may already hold more than 2 GB (a notebook; this suite, seen at
+    # 1.8 GB): without a budget run_row takes the CLI's default (a quarter of the available
+    # memory), so it ran where a fixed 2 GB raised "too little".
+    import lfcl.jobs
+    from lfcl.io import output_names
+    from lfcl.jobs import run_row
+
+    monkeypatch.setattr(lfcl.jobs, "current_rss_bytes", lambda: int(2.5e9))
+    monkeypatch.setattr(lfcl.jobs, "default_memory", lambda: int(8e9))
+    folder = read_folder(row_folder, load=False)
+    job = run_row(folder.files, tmp_path / "out", output_names(folder, 2), 2, disparity=(0, 2),
+                  options=dict(quality="fast"))
+    assert job.memory_budget == int(8e9) and len(list((tmp_path / "out").glob("*.png"))) == 9
+    with pytest.raises(ValueError, match="too little"):  # an explicit budget still binds
+        run_row(folder.files, tmp_path / "out2", output_names(folder, 2), 2, disparity=(0, 2),
+                memory=int(2e9), options=dict(quality="fast"))
+
+
 @pytest.fixture(scope="module")
 def cluster():
     pytest.importorskip("distributed")
