@@ -15,6 +15,8 @@ input row, in an input column and in neither, and seconds.
     python bench/grid.py [--window 96] [--context 0] [--every 2,4] [--orders rows,columns,mean] [--quality balanced]
                         [--render-interpolation auto]
 
+``--orders ''`` runs the baselines alone (for a window too large for lfcl on the cores at hand).
+
 Output: bench/out/grid.json and bench/out/grid.md.
 """
 
@@ -81,7 +83,8 @@ def main(argv=None) -> int:
     ap.add_argument("--window", type=int, default=96)
     ap.add_argument("--context", type=int, default=0, help="px around the window every method also gets (not scored)")
     ap.add_argument("--every", default="2,4")
-    ap.add_argument("--orders", default="rows,columns,mean")
+    ap.add_argument("--orders", default="rows,columns,mean",
+                    help="lfcl's pass orders; '' runs the baselines alone")
     ap.add_argument("--quality", default="balanced")
     ap.add_argument("--render-interpolation", default="auto", choices=("auto",) + INTERPOLATIONS,
                     help="lfcl's render sampler (auto: chosen per row and column of views)")
@@ -116,7 +119,7 @@ def main(argv=None) -> int:
                 ("DIBR Lanczos-3 (rows, then columns)",
                  lambda inputs=inputs, step=step, search=search: dibr_grid(inputs, (step, step), search,
                                                                            "lanczos3"))]
-        orders = args.orders.split(",")
+        orders = [order for order in args.orders.split(",") if order]
         for order in orders:
             if order == "mean" and {"rows", "columns"} <= set(orders):
                 continue  # computed below from the two passes already run: the same array, half the time
