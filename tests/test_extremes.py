@@ -50,8 +50,17 @@ def test_one_pixel_high_and_4096_wide_views():
     assert np.abs(out[1] - scene.render(0.5)).mean() < 0.05  # 2 views, 1 row: little to go on, but sane
 
 
+@pytest.fixture
+def release_frames():
+    """Forget the frames, filters and programs a test built, once it is done: the J = 6 frame at
+    576 x 625 and its device copy keep about 1.1 GB in this process otherwise (measured: RSS 1237
+    MB after the solve, 104 MB after lfcl.clear_caches()), which the rest of the suite carried."""
+    yield
+    lfcl.clear_caches()
+
+
 @pytest.mark.slow  # builds the J = 6 frame (about 20 s on a cold cache)
-def test_zero_disparity_exact_limit_and_beyond():
+def test_zero_disparity_exact_limit_and_beyond(release_frames):
     views = _views(height=1, width=64, n=2, disparities=(0.0,))
     out0 = lfcl.reconstruct_with_info(views, 2, disparity=(0, 0))
     assert out0.plan.dense_step == 2 and out0.plan.scales == 1
