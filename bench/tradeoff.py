@@ -133,6 +133,22 @@ POINTS = {
 }
 
 
+def band_case(full: np.ndarray, rate: int, rows: int, y0: int, cfg_range=None):
+    """Rows y0 .. y0 + rows of a row of views ``full``, every ``rate``-th one an input: truth,
+    disparity range (px between inputs: the scene's own ``cfg_range`` per view, scaled, or
+    estimated from the inputs) and the inputs' per-pixel maps as lfcl estimates them."""
+    n_in = (len(full) - 1) // rate + 1
+    used = full[: (n_in - 1) * rate + 1]
+    truth = used[:, y0 : y0 + rows]
+    disparity = (cfg_range[0] * rate, cfg_range[1] * rate) if cfg_range else estimate_disparity(used[::rate])
+    # per-pixel maps from a taller band (the matcher's windows need context), then cropped
+    pad = 24
+    a, b = max(0, y0 - pad), min(full.shape[1], y0 + rows + pad)
+    search = int(np.ceil(max(abs(disparity[0]), abs(disparity[1])))) + 2
+    maps = disparity_maps(used[::rate, a:b], max_disparity=search)[:, y0 - a : y0 - a + rows]
+    return truth, disparity, maps
+
+
 def load_case(name: str, rate: int, rows: int):
     """A band of ``rows`` image rows: truth (all views), disparity range (px between inputs),
     and DIBR disparity maps of the inputs: {"estimated": ..., "ground truth": ...} where known."""
@@ -144,15 +160,8 @@ def load_case(name: str, rate: int, rows: int):
     full = folder.views
     n_in = (len(full) - 1) // rate + 1
     y0 = full.shape[1] // 2 - rows // 2
-    used = full[: (n_in - 1) * rate + 1]
-    truth = used[:, y0 : y0 + rows]
-    cfg = hci_disparity_range(DATA / name)
-    disparity = (cfg[0] * rate, cfg[1] * rate) if cfg else estimate_disparity(used[::rate])
-    # per-pixel maps from a taller band (the matcher's windows need context), then cropped
-    pad = 24
-    a, b = max(0, y0 - pad), min(full.shape[1], y0 + rows + pad)
-    search = int(np.ceil(max(abs(disparity[0]), abs(disparity[1])))) + 2
-    maps = {"estimated": disparity_maps(used[::rate, a:b], max_disparity=search)[:, y0 - a : y0 - a + rows]}
+    truth, disparity, estimated = band_case(full, rate, rows, y0, hci_disparity_range(DATA / name))
+    maps = {"estimated": estimated}
     gt_file = DATA / name / "gt_disp_lowres_Cam040.pfm"
     if gt_file.exists():
         gt = read_image(gt_file)

@@ -1,0 +1,129 @@
+"""A held-out check of the render sampler's choice (``lfcl.baselines.choose_interpolation``).
+
+The choice's 1 % margin for Keys cubic (``CUBIC_MARGIN``) was set on the 11 central 32-row
+bands of ``bench/tradeoff.py``. This bench scores the same rule where it was not set: every
+row and every column of HCI Tower 4-D (its central 32 rows, columns transposed as the grid
+pass sees them) and two off-centre bands (at 1/4 and 3/4 of the height) of each shared row
+scene, at the tradeoff bench's rates, with the maps lfcl estimates. For each case: the
+leave-one-out errors the choice sees, its pick, and DIBR with each kernel against the truth
+(the pick is right where its DIBR is the higher); then what other margins would have
+picked on the same cases, for the README. The tuned central bands are listed for reference.
+
+    python bench/sampler.py                       # -> bench/out/sampler.json (about 5 min here)
+    python bench/sampler.py --part tower4d
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+from quality import score  # noqa: E402
+from tradeoff import ALL_CASES, DATA, band_case, load_case  # noqa: E402
+
+from lfcl.baselines import CUBIC_MARGIN, INFORMATIVE, dibr, interpolation_errors  # noqa: E402
+from lfcl.io import hci_disparity_range, read_folder  # noqa: E402
+
+ROWS = 32
+ROW_SCENES = {"hci_tower_row4": (2, 4), "hci_backgammon_row4": (2, 4), "lytro_2067_row05": (2, 4),
+              "stanford_amethyst_row00": (2, 4, 8)}
+MARGINS = (0.0, 0.002, 0.004, 0.006, 0.008, 0.01, 0.015, 0.02)
+
+
+def pick(case: dict, margin: float) -> str:
+    """What :meth:`SamplerEvidence.choice` picks from a case's evidence with another margin."""
+    if case["pixels"] == 0 or case["pixels"] < INFORMATIVE * case["sampled"]:
+        return "lanczos3"
+    return "cubic" if case["loo_cubic"] < (1 - margin) * case["loo_lanczos3"] else "lanczos3"
+
+
+def evaluate(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: int) -> dict:
+    inputs = truth[::rate]
+    evidence = interpolation_errors(inputs, maps)
+    case = {"part": part, "case": label, "rate": rate, "choice": evidence.choice(),
+            "pixels": evidence.pixels, "sampled": evidence.sampled,
+            "loo_cubic": evidence.errors["cubic"], "loo_lanczos3": evidence.errors["lanczos3"]}
+    for kernel in ("cubic", "lanczos3"):
+        case[f"dibr_{kernel}"] = score(dibr(inputs, rate, maps, kernel), truth, rate)["psnr_mean"]
+    best = max(case["dibr_cubic"], case["dibr_lanczos3"])
+    case["loss"] = best - case[f"dibr_{case['choice']}"]
+    verdict = "right" if case["loss"] == 0 else f"wrong by {case['loss']:.2f} dB"
+    ratio = case["loo_cubic"] / case["loo_lanczos3"] - 1 if case["loo_lanczos3"] else float("nan")
+    print(f"{part:<8} {label:<30} x{rate}  cubic {100 * ratio:+6.2f} % in leave-one-out  picks {case['choice']:<8}"
+          f"  DIBR cubic {case['dibr_cubic']:.2f}  Lanczos-3 {case['dibr_lanczos3']:.2f} dB"
+          f"  {verdict}", flush=True)
+    return case
+
+
+def tower4d_cases():
+    folder = read_folder(DATA / "hci_tower_4d")
+    grid = folder.views.reshape(9, 9, *folder.views.shape[1:])
+    y0 = grid.shape[2] // 2 - ROWS // 2
+    for kind in ("row", "column"):
+        for i in range(9):
+            line = grid[i] if kind == "row" else np.ascontiguousarray(np.swapaxes(grid[:, i], 1, 2))
+            for rate in (2, 4):
+                truth, _, maps = band_case(line, rate, ROWS, y0)
+                yield f"tower 4-D {kind} {i}", truth, maps, rate
+
+
+def band_cases():
+    for name, rates in ROW_SCENES.items():
+        full = read_folder(DATA / name).views
+        for frac in (0.25, 0.75):
+            y0 = int(full.shape[1] * frac) - ROWS // 2
+            for rate in rates:
+                truth, _, maps = band_case(full, rate, ROWS, y0, hci_disparity_range(DATA / name))
+                yield f"{name} rows {y0}:{y0 + ROWS}", truth, maps, rate
+
+
+def tuned_cases():
+    for case in ALL_CASES.split(","):
+        scene, rate = case.split(":")
+        truth, _, maps = load_case(scene, int(rate), ROWS)
+        for kind, m in maps.items():
+            yield f"{scene} ({kind} maps)", truth, m, int(rate)
+
+
+PARTS = {"tower4d": tower4d_cases, "bands": band_cases, "tuned": tuned_cases}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", choices=[*PARTS, "all"], default="all")
+    ap.add_argument("--out", type=Path, default=ROOT / "bench" / "out" / "sampler.json")
+    args = ap.parse_args(argv)
+    if not (DATA / "hci_tower_4d").is_dir():
+        print(f"{DATA} not found: this bench needs ../shared/data", file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+    parts = list(PARTS) if args.part == "all" else [args.part]
+    cases = [evaluate(part, *c) for part in parts for c in PARTS[part]()]
+    held_out = [c for c in cases if c["part"] != "tuned"]
+    summary = []
+    for margin in MARGINS:
+        losses = [max(c["dibr_cubic"], c["dibr_lanczos3"]) - c[f"dibr_{pick(c, margin)}"] for c in held_out]
+        summary.append({"margin": margin, "right": sum(x == 0 for x in losses), "cases": len(losses),
+                        "mean_loss_db": float(np.mean(losses)) if losses else 0.0,
+                        "worst_loss_db": float(np.max(losses)) if losses else 0.0})
+        mark = "  <- CUBIC_MARGIN" if margin == CUBIC_MARGIN else ""
+        print(f"held out, margin {100 * margin:.1f} %: {summary[-1]['right']} of {len(losses)} right, mean loss "
+              f"{summary[-1]['mean_loss_db']:.3f} dB, worst {summary[-1]['worst_loss_db']:.2f} dB{mark}")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"cases": cases, "margins": summary,
+                                    "seconds": round(time.perf_counter() - t0, 1)}, indent=1))
+    print(f"{len(cases)} cases in {time.perf_counter() - t0:.0f} s -> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
