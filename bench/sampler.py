@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 from quality import score  # noqa: E402
 from tradeoff import ALL_CASES, DATA, band_case, load_case  # noqa: E402
 
-from lfcl.baselines import CUBIC_MARGIN, INFORMATIVE, dibr, interpolation_errors  # noqa: E402
+from lfcl.baselines import CUBIC_MARGIN, SamplerEvidence, dibr, interpolation_errors  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder  # noqa: E402
 
 ROWS = 32
@@ -40,10 +40,9 @@ MARGINS = (0.0, 0.002, 0.004, 0.006, 0.008, 0.01, 0.015, 0.02)
 
 
 def pick(case: dict, margin: float) -> str:
-    """What :meth:`SamplerEvidence.choice` picks from a case's evidence with another margin."""
-    if case["pixels"] == 0 or case["pixels"] < INFORMATIVE * case["sampled"]:
-        return "lanczos3"
-    return "cubic" if case["loo_cubic"] < (1 - margin) * case["loo_lanczos3"] else "lanczos3"
+    """What :meth:`SamplerEvidence.choice` picks from a case's stored evidence with another margin."""
+    errors = {"cubic": case["loo_cubic"], "lanczos3": case["loo_lanczos3"]}
+    return SamplerEvidence(errors, case["pixels"], case["sampled"]).choice(margin)
 
 
 def evaluate(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: int) -> dict:

@@ -237,16 +237,17 @@ class SamplerEvidence:
         return SamplerEvidence({k: self.errors[k] + other.errors[k] for k in INTERPOLATIONS},
                                self.pixels + other.pixels, self.sampled + other.sampled)
 
-    def choice(self) -> str:
+    def choice(self, margin: float = CUBIC_MARGIN) -> str:
         """Lanczos-3 unless the inputs show Keys cubic rendering them better; also where the
         evidence is too thin (fewer
         than 3 inputs, or shifts nearly all whole pixels: a whole-pixel leave-one-out cannot
         show how a kernel renders the views between, at fractional shifts, where Lanczos-3
         keeps more detail: the disparity sweep's whole-pixel points lost ~4 dB with cubic);
-        Keys cubic where its error is lower by more than CUBIC_MARGIN."""
+        Keys cubic where its error is lower by more than ``margin`` of it (CUBIC_MARGIN;
+        ``bench/sampler.py`` scores other margins on held-out cases)."""
         if self.pixels == 0 or self.pixels < INFORMATIVE * self.sampled:
             return "lanczos3"
-        return "cubic" if self.errors["cubic"] < (1 - CUBIC_MARGIN) * self.errors["lanczos3"] else "lanczos3"
+        return "cubic" if self.errors["cubic"] < (1 - margin) * self.errors["lanczos3"] else "lanczos3"
 
 
 def interpolation_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> SamplerEvidence:

@@ -170,6 +170,9 @@ def test_cubic_needs_a_clear_margin_and_enough_fractional_pixels():
     assert choice(1 - CUBIC_MARGIN / 2) == "lanczos3"  # within the two-gap test's bias toward smoothing
     assert choice(1.2) == "lanczos3"
     assert choice(0.5, pixels=int(INFORMATIVE * 100) - 1) == "lanczos3"  # too few pixels tell the kernels apart
+    # another margin (bench/sampler.py scores them on held-out cases): 0.5 % lower is cubic at 0.4 %
+    evidence = SamplerEvidence({"cubic": 0.995, "lanczos3": 1.0}, 100, 100)
+    assert (evidence.choice(), evidence.choice(0.004), evidence.choice(0.0)) == ("lanczos3", "cubic", "cubic")
     total = SamplerEvidence({"cubic": 0.5, "lanczos3": 1.0}, 50, 100) + SamplerEvidence({"cubic": 0.0, "lanczos3": 0.0},
                                                                                         0, 100)
     assert (total.pixels, total.sampled, total.choice()) == (50, 200, "cubic")
