@@ -170,6 +170,17 @@ class WarpedPair:
     db: np.ndarray
     t: float
 
+    def beyond_frame(self) -> np.ndarray:
+        """The pixels one input sees and the other does not because its view of them falls
+        outside its image: content entering the frame between the inputs (where the other
+        input's warped map has no pixel for a reason other than an occlusion)."""
+        x = np.arange(self.da.shape[-1])
+        xb = x - (1 - self.t) * self.da  # where input i + 1 would see what input i sees
+        xa = x + self.t * self.db
+        outside_b = (xb < 0) | (xb > x[-1])
+        outside_a = (xa < 0) | (xa > x[-1])
+        return (self.va & ~self.vb & outside_b) | (self.vb & ~self.va & outside_a)
+
     def blend(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(image, both, disparity): the two blended by distance where they see the same
         surface, the nearer where they disagree by more than 1 px, holes filled from the

@@ -11,7 +11,8 @@ render can be trusted:
 * where both neighbouring inputs see the pixel and agree once warped (photo-consistency),
   ``exp(-(|a - b| / sigma)^2)`` (the mean absolute difference over the colour channels);
 * where only one input sees it (a disocclusion, or a nearer surface in one view),
-  ``single``;
+  ``single``; but ``edge`` where the other input's view of it falls outside its image
+  (content entering the frame at the EPI's ends, where nothing is occluded);
 * where neither does (a hole filled from the background), 0.
 
 So the sparse prior repairs holes, occlusion edges and depth errors, where the render is
@@ -45,7 +46,10 @@ class GuideOptions:
 
     sigma: float = 0.005  # photo-consistency scale, fraction of the data range; with ``adaptive`` a floor
     adaptive: float = 4.0  # if > 0: sigma = max(sigma, adaptive * median |a - b| over the pixels both inputs see)
-    single: float = 0.0  # weight of pixels only one input sees
+    single: float = 0.0  # weight of pixels only one input sees (a disocclusion, or a nearer surface in one view)
+    # weight of pixels only one input sees because the other's view of them is outside its
+    # image (content entering the frame at an EPI's ends: no occlusion to doubt; README "Guidance")
+    edge: float = 1.0
     strength: float = 1.0  # overall factor on the weights
     keep: float = 1.0  # output = keep c render + (1 - keep c) solved on the synthesised views
     keep_floor: float = 0.5  # c in that mix is at least this where both inputs see the pixel
@@ -60,7 +64,7 @@ class GuideOptions:
                              f"got {self.interpolation!r}")
         for name in ("sigma", "adaptive", "strength"):
             check_number(f"GuideOptions.{name}", getattr(self, name), minimum=0)
-        for name in ("single", "keep", "keep_floor"):
+        for name in ("single", "edge", "keep", "keep_floor"):
             check_number(f"GuideOptions.{name}", getattr(self, name), minimum=0, maximum=1)
 
 
@@ -157,6 +161,7 @@ def render_dense(floats: np.ndarray, maps: np.ndarray, dense_step: int, options:
         sigma = consistency_sigma(floats, maps, options, scale)
     differences = np.zeros((dense, h, w), np.float32)
     kind = np.zeros((dense, h, w), np.int8)  # 2: both inputs see the pixel, 1: one does, 0: a hole
+    beyond = np.zeros((dense, h, w), bool)  # one sees it, the other's view of it is outside its image
     for r in range(dense):
         i, k = divmod(r, dense_step)
         if k == 0:
@@ -167,9 +172,11 @@ def render_dense(floats: np.ndarray, maps: np.ndarray, dense_step: int, options:
         values[r] = image
         differences[r] = (np.abs(pair.a - pair.b) * inverse_scale).mean(axis=-1)
         kind[r] = np.where(mix, 2, np.where(pair.va | pair.vb, 1, 0))
+        beyond[r] = pair.beyond_frame()
     inner = kind == 2
     agree = np.exp(-((differences / sigma) ** 2))
-    confidence = options.strength * np.where(inner, agree, np.where(kind == 1, options.single, 0.0))
+    one_view = np.where(beyond, options.edge, options.single)
+    confidence = options.strength * np.where(inner, agree, np.where(kind == 1, one_view, 0.0))
     confidence[::dense_step] = 1.0
     inner[::dense_step] = True
     return DenseRender(values, np.clip(confidence, 0.0, 1.0).astype(np.float32), inner)

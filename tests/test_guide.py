@@ -43,6 +43,37 @@ def test_render_is_the_dibr_view_and_trusts_only_what_both_inputs_agree_on():
     assert both[::4].all() and 0.5 < both[2].mean() < 1 and np.all(conf[2][~both[2]] == 0)
 
 
+def test_a_pixel_one_input_sees_because_the_other_sees_it_outside_its_image_is_beyond_the_frame():
+    from lfcl.baselines import WarpedPair
+
+    w = 40
+    seen = np.ones((1, w), bool)
+    missing_b = seen.copy()
+    missing_b[0, [0, 1, 30]] = False  # input i + 1 has no pixel there: two at the left end, one inside
+    disparity = np.full((1, w), 4.0)
+    pair = WarpedPair(np.zeros((1, w)), np.zeros((1, w)), seen, missing_b, disparity, disparity, 0.5)
+    # input i + 1 would see x at x - 2: outside its image for x < 2, inside at x = 30 (an occlusion)
+    np.testing.assert_array_equal(np.flatnonzero(pair.beyond_frame()[0]), [0, 1])
+    flipped = WarpedPair(np.zeros((1, w)), np.zeros((1, w)), missing_b[:, ::-1], seen, disparity, disparity, 0.5)
+    np.testing.assert_array_equal(np.flatnonzero(flipped.beyond_frame()[0]), [w - 2, w - 1])
+
+
+def test_content_entering_the_frame_is_trusted_as_the_one_input_that_sees_it_renders_it():
+    # one fronto-parallel layer, 4 px between two inputs: half-way, the two pixels at each end
+    # of the row are seen by one input only, because the other sees them outside its image
+    texture = np.random.default_rng(5).random((1, 72, 3))
+    inputs = np.stack([texture[:, 4:68], texture[:, 8:72]])  # content at x in view 0 is at x - 4 in view 1
+    maps = np.full(inputs.shape[:3], 4.0)
+    render = render_dense(inputs, maps, 2, GuideOptions(interpolation="cubic"))
+    ends = [0, 1, 62, 63]
+    assert not render.both[1][:, ends].any()
+    np.testing.assert_array_equal(render.confidence[1][:, ends], 1.0)  # edge = 1 by default
+    np.testing.assert_allclose(render.values[1][:, ends], texture[:, [6, 7, 68, 69]], atol=1e-12)
+    old = render_dense(inputs, maps, 2, GuideOptions(interpolation="cubic", edge=0.0)).confidence
+    np.testing.assert_array_equal(old[1][:, ends], 0.0)  # an occlusion-like one-view pixel before 2026-12-21
+    np.testing.assert_array_equal(old[1][:, 2:62], render.confidence[1][:, 2:62])
+
+
 def test_the_render_keeps_at_least_the_floor_where_both_inputs_see_the_pixel():
     _, truth, maps = _scene()
     render = render_dense(truth[::4].astype(np.float64), maps, 4)
@@ -59,6 +90,7 @@ def test_the_render_keeps_at_least_the_floor_where_both_inputs_see_the_pixel():
     ("keep_floor", 1.5, "GuideOptions.keep_floor must be <= 1, got 1.5"),
     ("keep", -0.1, "GuideOptions.keep must be >= 0, got -0.1"),
     ("single", float("nan"), "GuideOptions.single must be a finite number, got nan"),
+    ("edge", 2.0, "GuideOptions.edge must be <= 1, got 2.0"),
     ("sigma", -1.0, "GuideOptions.sigma must be >= 0, got -1.0"),
     ("strength", "high", "GuideOptions.strength must be a finite number, got 'high'"),
     ("interpolation", "sinc", "GuideOptions.interpolation must be auto or one of cubic, lanczos3, got 'sinc'"),
