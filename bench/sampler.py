@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 from quality import score  # noqa: E402
-from tradeoff import ALL_CASES, DATA, band_case, load_case  # noqa: E402
+from tradeoff import ALL_CASES, COLUMN_CASES, DATA, band_case, load_case  # noqa: E402
 
 from lfcl.baselines import CUBIC_MARGIN, SamplerEvidence, dibr, interpolation_errors  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder  # noqa: E402
@@ -88,6 +88,8 @@ def band_cases():
 def tuned_cases():
     for case in ALL_CASES.split(","):
         scene, rate = case.split(":")
+        if scene in COLUMN_CASES:  # added after the margin was set; in the tower4d part
+            continue
         truth, _, maps = load_case(scene, int(rate), ROWS)
         for kind, m in maps.items():
             yield f"{scene} ({kind} maps)", truth, m, int(rate)

@@ -49,9 +49,13 @@ from lfcl.synthetic import make_scene  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
 DEFAULT_SWEEP_CASES = "hci_backgammon_row4:2,hci_backgammon_row4:4,lytro_2067_row05:2,hci_tower_row4:2,synthetic:4"
+# cheapest first, so that partial runs still cover many; Tower 4-D's central column last (the
+# grid's column pass as a row case, the "Tower 4-D columns")
 ALL_CASES = ("synthetic:2,synthetic:4,lytro_2067_row05:2,lytro_2067_row05:4,hci_backgammon_row4:2,"
              "stanford_amethyst_row00:2,hci_backgammon_row4:4,hci_tower_row4:2,stanford_amethyst_row00:4,"
-             "hci_tower_row4:4,stanford_amethyst_row00:8")  # cheapest first: partial runs still cover many
+             "hci_tower_row4:4,stanford_amethyst_row00:8,hci_tower_4d_column4:2,hci_tower_4d_column4:4")
+# a grid's column as a row case: (grid folder, column); its central 32 "rows" are image columns
+COLUMN_CASES = {"hci_tower_4d_column4": ("hci_tower_4d", 4)}
 LENSLET_SCENES = {"lytro_2067_row05"}  # decoded from a lenslet camera: the "lenslet" points and baseline run here
 PRESET_POINTS = ["today balanced", "fast", "balanced", "best", "balanced GT maps"]
 
@@ -156,6 +160,14 @@ def load_case(name: str, rate: int, rows: int):
         scene = make_scene(height=rows, width=256, disparities=(0.0, 1.0, 2.0), seed=3)
         truth = (np.clip(scene.views(np.arange(4 * rate + 1) / rate), 0, 1) * 255).round().astype(np.uint8)
         return truth, (0.0, 2.0), {"estimated": disparity_maps(truth[::rate], max_disparity=6)}
+    if name in COLUMN_CASES:  # a column of a grid, images transposed as the grid's column pass sees them
+        grid_name, column = COLUMN_CASES[name]
+        views = read_folder(DATA / grid_name).views
+        side = int(round(np.sqrt(len(views))))
+        full = np.ascontiguousarray(np.swapaxes(views.reshape(side, side, *views.shape[1:])[:, column], 1, 2))
+        y0 = full.shape[1] // 2 - rows // 2
+        truth, disparity, estimated = band_case(full, rate, rows, y0, hci_disparity_range(DATA / grid_name))
+        return truth, disparity, {"estimated": estimated}
     folder = read_folder(DATA / name)
     full = folder.views
     n_in = (len(full) - 1) // rate + 1
@@ -411,8 +423,9 @@ def main(argv=None) -> int:
                 epi = {"case": str(z["case"]), "rate": int(z["rate"]), "truth": z["truth"], "views": z["views"]}
         cases = ""
     for case in filter(None, cases.split(",")):
-        if case.split(":")[0] != "synthetic" and not (DATA / case.split(":")[0]).is_dir():
-            print(f"{case}: {DATA / case.split(':')[0]} not found, skipped", file=sys.stderr)
+        folder = COLUMN_CASES.get(case.split(":")[0], (case.split(":")[0],))[0]
+        if folder != "synthetic" and not (DATA / folder).is_dir():
+            print(f"{case}: {DATA / folder} not found, skipped", file=sys.stderr)
             continue
         out, e = run_case(case, names, args.rows, args.backend, case == args.epi_case)
         rows_out += out
