@@ -177,7 +177,7 @@ def load_case(name: str, rate: int, rows: int):
     gt_file = DATA / name / "gt_disp_lowres_Cam040.pfm"
     if gt_file.exists():
         gt = read_image(gt_file)
-        gt = gt.reshape(gt.shape[0], gt.shape[1], -1)[::-1, :, 0]  # PFM rows are stored bottom-up
+        gt = gt[:, :, 0]  # read_image returns a PFM's top row first (the file stores the bottom row first)
         centre = [f.name for f in folder.files].index("input_Cam040.png")
         maps["ground truth"] = (propagate_disparity(gt, centre, len(full))[: (n_in - 1) * rate + 1 : rate]
                                 * rate)[:, y0 : y0 + rows]

@@ -9,6 +9,11 @@ Naming schemes recognised (files are put in view order numerically, never lexica
 
 Output mirrors the input: the same scheme and numbering base, and the same file format
 and bit depth.  Each image is written under a temporary name and renamed when complete.
+PFM (a common format for disparity maps) is read and written here, not by OpenImageIO: its
+rows are stored bottom to top, and OpenImageIO's row order for it changed between releases
+(its ``pnm:pfmflip`` attribute of 2024: an earlier install here returned the file's order,
+3.2.3 returns top to bottom), so the same file read two ways on two installs; its writer
+also flips each chunk of a tall float image on its own (OpenImageIO issue 5471).
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ __all__ = [
     "ViewFolder",
     "read_folder",
     "read_image",
+    "read_pfm",
     "write_image",
     "hci_disparity_range",
     "output_names",
@@ -54,8 +60,40 @@ def _oiio():
     return oiio
 
 
+_PFM_HEADER = re.compile(rb"(P[Ff])\s+(\d+)\s+(\d+)\s+([-+0-9.eE]+)\s")
+
+
+def read_pfm(path: str | os.PathLike) -> np.ndarray:
+    """A PFM file as (H, W, C) float32, top row first (the file stores the bottom row first;
+    a negative scale marks little-endian data): the same array on every install."""
+    data = Path(path).read_bytes()
+    m = _PFM_HEADER.match(data[:256])
+    if m is None:
+        raise InputError(f"{path}: not a PFM file (it must start with 'PF' or 'Pf', width, height and scale)")
+    channels = 3 if m.group(1) == b"PF" else 1
+    w, h, scale = int(m.group(2)), int(m.group(3)), float(m.group(4))
+    count = w * h * channels
+    raster = np.frombuffer(data, dtype="<f4" if scale < 0 else ">f4", count=min(count, (len(data) - m.end()) // 4),
+                           offset=m.end())
+    if raster.size < count:
+        raise InputError(f"{path}: PFM data truncated ({raster.size} of {count} values for {w} x {h} x {channels})")
+    return np.ascontiguousarray(raster.reshape(h, w, channels)[::-1], dtype=np.float32)
+
+
+def _write_pfm(path: Path, pixels: np.ndarray) -> None:
+    h, w, c = pixels.shape
+    if c not in (1, 3):
+        raise InputError(f"{path}: PFM holds 1 or 3 channels, not {c}; write .exr or .tif instead")
+    with open(path, "wb") as f:
+        f.write(f"{'PF' if c == 3 else 'Pf'}\n{w} {h}\n-1.0\n".encode("ascii"))
+        f.write(np.ascontiguousarray(pixels[::-1], dtype="<f4").tobytes())
+
+
 def read_image(path: str | os.PathLike) -> np.ndarray:
-    """Read an image in its own pixel type: (H, W, C) uint8, uint16, float16 or float32."""
+    """Read an image in its own pixel type: (H, W, C) uint8, uint16, float16 or float32
+    (PFM: :func:`read_pfm`, top row first)."""
+    if Path(path).suffix.lower() == ".pfm":
+        return read_pfm(path)
     oiio = _oiio()
     path = str(path)
     inp = oiio.ImageInput.open(path)
@@ -84,12 +122,22 @@ def read_image(path: str | os.PathLike) -> np.ndarray:
 
 
 def write_image(path: str | os.PathLike, pixels: np.ndarray) -> None:
-    """Write (H, W[, C]) pixels in their dtype, atomically (temporary name, then rename)."""
-    oiio = _oiio()
+    """Write (H, W[, C]) pixels in their dtype, atomically (temporary name, then rename);
+    PFM as float32, bottom row first, as the format defines."""
     path = Path(path)
     pixels = np.ascontiguousarray(pixels)
     if pixels.ndim == 2:
         pixels = pixels[:, :, None]
+    if path.suffix.lower() == ".pfm":
+        tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
+        try:
+            _write_pfm(tmp, pixels)
+            os.replace(tmp, path)
+        finally:
+            if tmp.exists():
+                tmp.unlink()
+        return
+    oiio = _oiio()
     h, w, c = pixels.shape
     types = {np.dtype(np.uint8): oiio.UINT8, np.dtype(np.uint16): oiio.UINT16,
              np.dtype(np.float16): oiio.HALF, np.dtype(np.float32): oiio.FLOAT}

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from lfcl.io import InputError, hci_disparity_range, output_names, read_folder, read_image, write_image
+from lfcl.io import InputError, hci_disparity_range, output_names, read_folder, read_image, read_pfm, write_image
 
 
 @pytest.mark.parametrize("ext,dtype", [(".png", np.uint8), (".png", np.uint16), (".exr", np.float32),
@@ -18,6 +18,32 @@ def test_images_round_trip_in_their_bit_depth(tmp_path, ext, dtype):
     assert back.dtype == img.dtype
     np.testing.assert_array_equal(back, img)
     assert [p.name for p in tmp_path.iterdir()] == [path.name]  # no temporary left behind
+
+
+@pytest.mark.parametrize("kind, channels, endian", [("PF", 3, "<"), ("Pf", 1, ">")])
+def test_pfm_is_read_top_row_first_whatever_the_installed_openimageio_does(tmp_path, kind, channels, endian):
+    # a PFM file stores its bottom row first; a negative scale marks little-endian floats
+    img = np.arange(4 * 5 * channels, dtype=np.float32).reshape(4, 5, channels)
+    path = tmp_path / "d.pfm"
+    scale = "-1.0" if endian == "<" else "1.0"
+    path.write_bytes(f"{kind}\n5 4\n{scale}\n".encode() + img[::-1].astype(endian + "f4").tobytes())
+    np.testing.assert_array_equal(read_image(path), img)
+    write_image(tmp_path / "e.pfm", img)  # and written as the format defines
+    assert (tmp_path / "e.pfm").read_bytes()[-4 * 5 * channels * 4:] == img[::-1].astype("<f4").tobytes()
+    np.testing.assert_array_equal(read_pfm(tmp_path / "e.pfm"), img)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.pfm", "e.pfm"]  # no temporary left behind
+
+
+def test_bad_pfm_files_are_refused_naming_the_file(tmp_path):
+    (tmp_path / "x.pfm").write_bytes(b"P6\n5 4\n255\n" + bytes(60))
+    with pytest.raises(InputError, match=r"x\.pfm: not a PFM file"):
+        read_image(tmp_path / "x.pfm")
+    (tmp_path / "y.pfm").write_bytes(b"Pf\n5 4\n-1.0\n" + bytes(8))
+    with pytest.raises(InputError, match=r"y\.pfm: PFM data truncated \(2 of 20 values"):
+        read_image(tmp_path / "y.pfm")
+    with pytest.raises(InputError, match="PFM holds 1 or 3 channels, not 2"):
+        write_image(tmp_path / "z.pfm", np.zeros((2, 2, 2), np.float32))
+    assert not (tmp_path / "z.pfm").exists() and not list(tmp_path.glob(".*partial*"))
 
 
 def _write_views(folder, names, shape=(4, 6, 3)):

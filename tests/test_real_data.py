@@ -46,3 +46,23 @@ def test_disparity_estimate_covers_the_ground_truth_range(shared):
     lo, hi = estimate_disparity(views[::2])
     # ground truth between views 2 apart: -3.1 .. 1.06 px; the estimate must cover the bulk
     assert lo <= -2.9 and hi >= 0.9 and hi - lo < 7
+
+
+def test_backgammons_true_map_reads_the_right_way_up(shared):
+    # the PFM stores its bottom row first; read_image returns the top row first on every
+    # OpenImageIO release (lfcl reads PFM itself): warping Cam041 onto Cam040 through the map
+    # matches Cam040 (39.8 dB measured; upside down, 30.8)
+    from lfcl.epi import sample_rows
+    from lfcl.io import read_image
+
+    folder = shared("data", "hci_backgammon_row4")
+    gt = read_image(folder / "gt_disp_lowres_Cam040.pfm")[:, :, 0].astype(np.float64)
+    row = read_folder(folder)
+    views = row.loaded().astype(np.float64)
+    centre = [f.name for f in row.files].index("input_Cam040.png")
+    x = np.arange(gt.shape[1])[None, :]
+    core = np.s_[20:-20, 20:-20]
+    for disparity, lowest, highest in ((gt, 38.0, 99.0), (gt[::-1], 0.0, 33.0)):
+        warped = np.moveaxis(sample_rows(np.moveaxis(views[centre + 1], -1, 0), x - disparity, "cubic"), 0, -1)
+        mse = np.mean((warped[core] - views[centre][core]) ** 2)
+        assert lowest < 10 * np.log10(255.0**2 / mse) < highest
