@@ -28,10 +28,10 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 from quality import score  # noqa: E402
-from tradeoff import ALL_CASES, COLUMN_CASES, DATA, band_case, load_case  # noqa: E402
+from tradeoff import ALL_CASES, COLUMN_CASES, DATA, band_case, grid_column, load_case  # noqa: E402
 
 from lfcl.baselines import CUBIC_MARGIN, SamplerEvidence, dibr, interpolation_errors  # noqa: E402
-from lfcl.io import hci_disparity_range, read_folder  # noqa: E402
+from lfcl.io import hci_disparity_range, read_folder, read_grid  # noqa: E402
 
 ROWS = 32
 ROW_SCENES = {"hci_tower_row4": (2, 4), "hci_backgammon_row4": (2, 4), "lytro_2067_row05": (2, 4),
@@ -64,12 +64,11 @@ def evaluate(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: i
 
 
 def tower4d_cases():
-    folder = read_folder(DATA / "hci_tower_4d")
-    grid = folder.views.reshape(9, 9, *folder.views.shape[1:])
+    grid = read_grid(DATA / "hci_tower_4d").loaded()
     y0 = grid.shape[2] // 2 - ROWS // 2
-    for kind in ("row", "column"):
-        for i in range(9):
-            line = grid[i] if kind == "row" else np.ascontiguousarray(np.swapaxes(grid[:, i], 1, 2))
+    for kind, count in (("row", grid.shape[0]), ("column", grid.shape[1])):
+        for i in range(count):
+            line = grid[i] if kind == "row" else grid_column(grid, i)
             for rate in (2, 4):
                 truth, _, maps = band_case(line, rate, ROWS, y0)
                 yield f"tower 4-D {kind} {i}", truth, maps, rate

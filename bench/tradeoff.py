@@ -43,7 +43,7 @@ from lfcl.api import guide_maps  # noqa: E402
 from lfcl.baselines import blend, dibr  # noqa: E402
 from lfcl.disparity import disparity_maps, estimate_disparity, propagate_disparity  # noqa: E402
 from lfcl.guide import GuideOptions  # noqa: E402
-from lfcl.io import hci_disparity_range, read_folder, read_image  # noqa: E402
+from lfcl.io import hci_disparity_range, read_folder, read_grid, read_image  # noqa: E402
 from lfcl.lenslet import add_shared_detail_to_views  # noqa: E402
 from lfcl.synthetic import make_scene  # noqa: E402
 
@@ -137,6 +137,12 @@ POINTS = {
 }
 
 
+def grid_column(grid: np.ndarray, column: int) -> np.ndarray:
+    """Column ``column`` of a (r, c, H, W, C) grid as a row of views: the images transposed, as
+    the grid's column pass sees them (``lfcl.grid``)."""
+    return np.ascontiguousarray(np.swapaxes(grid[:, column], 1, 2))
+
+
 def band_case(full: np.ndarray, rate: int, rows: int, y0: int, cfg_range=None):
     """Rows y0 .. y0 + rows of a row of views ``full``, every ``rate``-th one an input: truth,
     disparity range (px between inputs: the scene's own ``cfg_range`` per view, scaled, or
@@ -160,11 +166,9 @@ def load_case(name: str, rate: int, rows: int):
         scene = make_scene(height=rows, width=256, disparities=(0.0, 1.0, 2.0), seed=3)
         truth = (np.clip(scene.views(np.arange(4 * rate + 1) / rate), 0, 1) * 255).round().astype(np.uint8)
         return truth, (0.0, 2.0), {"estimated": disparity_maps(truth[::rate], max_disparity=6)}
-    if name in COLUMN_CASES:  # a column of a grid, images transposed as the grid's column pass sees them
+    if name in COLUMN_CASES:
         grid_name, column = COLUMN_CASES[name]
-        views = read_folder(DATA / grid_name).views
-        side = int(round(np.sqrt(len(views))))
-        full = np.ascontiguousarray(np.swapaxes(views.reshape(side, side, *views.shape[1:])[:, column], 1, 2))
+        full = grid_column(read_grid(DATA / grid_name).loaded(), column)
         y0 = full.shape[1] // 2 - rows // 2
         truth, disparity, estimated = band_case(full, rate, rows, y0, hci_disparity_range(DATA / grid_name))
         return truth, disparity, {"estimated": estimated}
@@ -423,7 +427,8 @@ def main(argv=None) -> int:
                 epi = {"case": str(z["case"]), "rate": int(z["rate"]), "truth": z["truth"], "views": z["views"]}
         cases = ""
     for case in filter(None, cases.split(",")):
-        folder = COLUMN_CASES.get(case.split(":")[0], (case.split(":")[0],))[0]
+        scene = case.split(":")[0]
+        folder = COLUMN_CASES[scene][0] if scene in COLUMN_CASES else scene
         if folder != "synthetic" and not (DATA / folder).is_dir():
             print(f"{case}: {DATA / folder} not found, skipped", file=sys.stderr)
             continue

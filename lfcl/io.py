@@ -128,37 +128,36 @@ def write_image(path: str | os.PathLike, pixels: np.ndarray) -> None:
     pixels = np.ascontiguousarray(pixels)
     if pixels.ndim == 2:
         pixels = pixels[:, :, None]
-    if path.suffix.lower() == ".pfm":
-        tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
-        try:
+    tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
+    try:
+        if path.suffix.lower() == ".pfm":
             _write_pfm(tmp, pixels)
-            os.replace(tmp, path)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
-        return
+        else:
+            _write_oiio(path, tmp, pixels)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _write_oiio(path: Path, tmp: Path, pixels: np.ndarray) -> None:
+    """``pixels`` (H, W, C) to ``tmp`` with OpenImageIO, in their dtype (else float32); errors name ``path``."""
     oiio = _oiio()
     h, w, c = pixels.shape
     types = {np.dtype(np.uint8): oiio.UINT8, np.dtype(np.uint16): oiio.UINT16,
              np.dtype(np.float16): oiio.HALF, np.dtype(np.float32): oiio.FLOAT}
     if pixels.dtype not in types:
         pixels = pixels.astype(np.float32)
-    tmp = path.with_name(f".{path.stem}.partial{path.suffix}")
     spec = oiio.ImageSpec(w, h, c, types[pixels.dtype])
     out = oiio.ImageOutput.create(str(tmp))
     if out is None:
         raise InputError(f"{path}: no writer for this format ({oiio.geterror()})")
-    try:
-        if not out.open(str(tmp), spec):
-            raise InputError(f"{path}: cannot open for writing ({out.geterror()})")
-        ok = out.write_image(pixels)
-        out.close()
-        if not ok:
-            raise InputError(f"{path}: write failed ({out.geterror()})")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+    if not out.open(str(tmp), spec):
+        raise InputError(f"{path}: cannot open for writing ({out.geterror()})")
+    ok = out.write_image(pixels)
+    out.close()
+    if not ok:
+        raise InputError(f"{path}: write failed ({out.geterror()})")
 
 
 @dataclass
