@@ -53,6 +53,10 @@ class GuideOptions:
     strength: float = 1.0  # overall factor on the weights
     keep: float = 1.0  # output = keep c render + (1 - keep c) solved on the synthesised views
     keep_floor: float = 0.5  # c in that mix is at least this where both inputs see the pixel
+    # the solve's change to the render is sheared back onto the unsheared render, so the render
+    # never takes the EPI shear's two fractional shifts (False: the solved EPI is sheared back
+    # whole, as before 2026-12-21; README "Guidance")
+    residual: bool = True
     refine_maps: bool = False  # sub-pixel refinement of the estimated maps (lfcl.disparity.refine_disparity)
     # the render's row sampler: cubic | lanczos3 | auto (chosen once per light field from the
     # inputs, lfcl.baselines.choose_interpolation; README "The render's interpolation")

@@ -59,7 +59,8 @@ class Block:
     span: np.ndarray
     data: np.ndarray  # normalised, pre-sheared, padded EPIs (b c, H, W)
     guidance: tuple[np.ndarray, np.ndarray] | None = None  # (values, weights) EPIs
-    render: tuple[np.ndarray, np.ndarray] | None = None  # (views, the render's weight) of the output views
+    # (views, the render's weight or None) of the output views, unsheared
+    render: tuple[np.ndarray, np.ndarray | None] | None = None
 
 
 class RowPass:
@@ -127,9 +128,10 @@ class RowPass:
         gv[:, : plan.top] = gv[:, plan.top : plan.top + 1]  # padding rows: the nearest dense row
         gv[:, plan.top + nd :] = gv[:, plan.top + nd - 1 : plan.top + nd]
         block.guidance = (gv, gw)
-        if self.guide.keep > 0:  # the render of the output views and its weight there (DenseRender.keep_weight)
+        if self.guide.keep > 0 or self.guide.residual:
+            # the render of the output views, unsheared, and its weight in them (DenseRender.keep_weight)
             views = DenseRender(*(a[plan.output_rows] for a in render))
-            block.render = (views.values, views.keep_weight(self.guide))
+            block.render = (views.values, views.keep_weight(self.guide) if self.guide.keep > 0 else None)
         return block
 
     def finish(self, block: Block, solved: np.ndarray) -> np.ndarray:
@@ -138,12 +140,22 @@ class RowPass:
         plan, c = self.plan, self.channels
         b = block.y1 - block.y0
         dense = solved[:, plan.top + plan.output_rows].astype(np.float32) * block.span + block.lo
-        result = sample_rows(dense, self.post, plan.shear)
-        if block.render is not None and self.guide is not None:  # (b c, views, W) like result
+        if block.render is None or self.guide is None:
+            result = sample_rows(dense, self.post, plan.shear)
+        else:
             values, weight = block.render
-            values = values.transpose(1, 3, 0, 2).reshape(result.shape)
-            keep = np.repeat(weight.transpose(1, 0, 2)[:, None], c, axis=1).reshape(result.shape)
-            result = keep * values + (1 - keep) * result
+            shape = (b * c, plan.output_views, plan.width)  # (b c, views, W) like the solved rows
+            values = values.transpose(1, 3, 0, 2).reshape(shape)
+            if self.guide.residual and block.guidance is not None:
+                # only the solve's change to the render is sheared back: the render itself never
+                # goes through the pre- and post-shear's two fractional shifts (GuideOptions.residual)
+                sheared = block.guidance[0][:, plan.top + plan.output_rows] * block.span + block.lo
+                result = sample_rows(dense - sheared, self.post, plan.shear) + values
+            else:
+                result = sample_rows(dense, self.post, plan.shear)
+            if weight is not None:
+                keep = np.repeat(weight.transpose(1, 0, 2)[:, None], c, axis=1).reshape(shape)
+                result = keep * values + (1 - keep) * result
         if self.lenslet:
             result = add_shared_detail(result, block.rows, plan.rate)
         np.clip(result, block.lo, block.hi, out=result)

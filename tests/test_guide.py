@@ -189,3 +189,40 @@ def test_the_render_interpolation_is_chosen_once_for_the_light_field():
            for k in ("auto", chosen, other)}
     np.testing.assert_array_equal(run["auto"], run[chosen])
     assert not np.array_equal(run["auto"], run[other])
+
+
+class _KeepsTheGuide:
+    """A solver that returns its guide's values: the solve changes nothing the render gave it."""
+
+    name = "keeps-the-guide"
+
+    def solve(self, data, spectra, guide):
+        return guide[0].copy()
+
+
+@pytest.mark.parametrize("residual", [True, False])
+def test_a_solve_that_keeps_the_render_returns_it_unresampled(residual):
+    """Only the solve's change to the render is sheared back onto it (GuideOptions.residual), so
+    where the solve keeps the render the output is the render, not the render after the
+    EPI shear's two fractional shifts (-0.3 px per input: every row is shifted by a fraction)."""
+    from lfcl.epi import plan_epis
+    from lfcl.guide import GuideOptions
+    from lfcl.pipeline import RowPass
+
+    rate = 2
+    scene, truth, maps = _scene(rate=rate, disparities=(-0.3, 1.7), width=128)
+    inputs = truth[::rate].astype(np.float32)
+    plan = plan_epis(3, 128, rate, -0.3, 1.7, shear="lanczos6")
+    options = GuideOptions(keep=0.0, residual=residual, interpolation="cubic")
+    row_pass = RowPass(plan, None, _KeepsTheGuide(), channels=truth.shape[-1], guide=options)
+    block = row_pass.prepare(0, truth.shape[1], inputs, maps)
+    views = row_pass.finish(block, row_pass.solve(block))
+    render = render_dense(inputs, maps, plan.dense_step, options).values[plan.output_rows]
+    b, c = truth.shape[1], truth.shape[-1]  # each EPI's output is clipped to its inputs' range
+    render = np.clip(render, block.lo.reshape(b, 1, c), block.hi.reshape(b, 1, c))
+    inner = slice(8, -8)  # away from the canvas ends, where the shear replicates the edge
+    error = np.abs(views[1::rate, :, inner] - render[1::rate, :, inner]).max()
+    if residual:
+        assert error < 1e-5
+    else:
+        assert error > 1e-3  # the round trip through the shear is not the identity on this texture
