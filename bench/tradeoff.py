@@ -79,6 +79,8 @@ POINTS = {
     # the render's sampler: Keys cubic everywhere, the default before 2026-12-18's "auto"
     "balanced cubic render": dict(quality="balanced", maps="estimated", guide_options=_CUBIC_RENDER),
     "best cubic render": dict(quality="best", maps="estimated", guide_options=_CUBIC_RENDER),
+    # the whole solved EPI sheared back, the render with it (the default before 2026-12-21's GuideOptions.residual)
+    "balanced render resampled": dict(quality="balanced", maps="estimated", guide_options=GuideOptions(residual=False)),
     # the maps lfcl estimates itself from the band's inputs (what a run without maps uses), and DIBR with them
     "balanced in-band maps": dict(quality="balanced", maps="in-band estimated"),
     "balanced band frames": dict(quality="balanced", maps="estimated", frame_fit="band"),
