@@ -140,21 +140,20 @@ class RowPass:
         plan, c = self.plan, self.channels
         b = block.y1 - block.y0
         dense = solved[:, plan.top + plan.output_rows].astype(np.float32) * block.span + block.lo
-        if block.render is None or self.guide is None:
-            result = sample_rows(dense, self.post, plan.shear)
-        else:
-            values, weight = block.render
-            shape = (b * c, plan.output_views, plan.width)  # (b c, views, W) like the solved rows
-            values = values.transpose(1, 3, 0, 2).reshape(shape)
-            if self.guide.residual and block.guidance is not None:
-                # only the solve's change to the render is sheared back: the render itself never
-                # goes through the pre- and post-shear's two fractional shifts (GuideOptions.residual)
-                sheared = block.guidance[0][:, plan.top + plan.output_rows] * block.span + block.lo
-                result = sample_rows(dense - sheared, self.post, plan.shear) + values
-            else:
-                result = sample_rows(dense, self.post, plan.shear)
+        render = block.render if self.guide is not None else None
+        # GuideOptions.residual: only the solve's change to the render is sheared back, so the
+        # render itself never goes through the pre- and post-shear's two fractional shifts
+        sheared = block.guidance if render is not None and self.guide is not None and self.guide.residual else None
+        if sheared is not None:
+            dense -= sheared[0][:, plan.top + plan.output_rows] * block.span + block.lo
+        result = sample_rows(dense, self.post, plan.shear)
+        if render is not None:  # (b c, views, W) like result
+            values, weight = render
+            values = values.transpose(1, 3, 0, 2).reshape(result.shape)
+            if sheared is not None:
+                result += values
             if weight is not None:
-                keep = np.repeat(weight.transpose(1, 0, 2)[:, None], c, axis=1).reshape(shape)
+                keep = np.repeat(weight.transpose(1, 0, 2)[:, None], c, axis=1).reshape(result.shape)
                 result = keep * values + (1 - keep) * result
         if self.lenslet:
             result = add_shared_detail(result, block.rows, plan.rate)
