@@ -28,9 +28,10 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 from quality import score  # noqa: E402
-from tradeoff import ALL_CASES, COLUMN_CASES, DATA, band_case, grid_column, load_case  # noqa: E402
+from tradeoff import ALL_CASES, COLUMN_CASES, DATA, band_case, load_case  # noqa: E402
 
 from lfcl.baselines import CUBIC_MARGIN, SamplerEvidence, dibr, interpolation_errors  # noqa: E402
+from lfcl.grid import grid_column  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder, read_grid  # noqa: E402
 
 ROWS = 32

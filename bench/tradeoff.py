@@ -42,6 +42,7 @@ import lfcl.windowframes  # noqa: E402
 from lfcl.api import guide_maps  # noqa: E402
 from lfcl.baselines import blend, dibr  # noqa: E402
 from lfcl.disparity import disparity_maps, estimate_disparity, propagate_disparity  # noqa: E402
+from lfcl.grid import grid_column  # noqa: E402
 from lfcl.guide import GuideOptions  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder, read_grid, read_image  # noqa: E402
 from lfcl.lenslet import add_shared_detail_to_views  # noqa: E402
@@ -137,12 +138,6 @@ POINTS = {
     "luma-only 30 it": dict(luma_only=True, iterations=30),
     "early stop 1e-3": dict(iterations=200, tolerance=1e-3),
 }
-
-
-def grid_column(grid: np.ndarray, column: int) -> np.ndarray:
-    """Column ``column`` of a (r, c, H, W, C) grid as a row of views: the images transposed, as
-    the grid's column pass sees them (``lfcl.grid``)."""
-    return np.ascontiguousarray(np.swapaxes(grid[:, column], 1, 2))
 
 
 def band_case(full: np.ndarray, rate: int, rows: int, y0: int, cfg_range=None):

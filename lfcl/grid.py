@@ -33,7 +33,7 @@ from .options import Options
 from .pipeline import to_float
 
 __all__ = ["reconstruct_grid", "reconstruct_grid_with_info", "GridReconstruction", "parse_rates",
-           "grid_interpolation", "ORDERS"]
+           "grid_interpolation", "grid_column", "ORDERS"]
 
 ORDERS = ("rows", "columns", "mean")
 RateArg = Union[int, Sequence[int]]
@@ -82,6 +82,12 @@ def _transposed(views: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.swapaxes(views, 1, 2))
 
 
+def grid_column(grid: np.ndarray, column: int) -> np.ndarray:
+    """Column ``column`` of a (r, c, H, W, C) grid as a row of views, the images transposed:
+    what the column pass reconstructs (and what benches score as a row case)."""
+    return _transposed(grid[:, column])
+
+
 def _estimate(views: np.ndarray) -> tuple[float, float]:
     from .disparity import estimate_disparity
 
@@ -102,7 +108,7 @@ def _pass_columns(grid: np.ndarray, rate: int, disparity, records: list, kw: dic
     """Reconstruct every column of a (r, c, H, W, C) grid vertically (images transposed)."""
     out = []
     for j in range(grid.shape[1]):
-        info = reconstruct_with_info(_transposed(grid[:, j]), rate, disparity=disparity, **kw)
+        info = reconstruct_with_info(grid_column(grid, j), rate, disparity=disparity, **kw)
         records.append(info)
         out.append(_transposed(info.views))
     return np.stack(out, axis=1)
@@ -169,7 +175,7 @@ def reconstruct_grid_with_info(
         raise ValueError(f"a {r} x {c} grid cannot be interpolated at rate {ry}x{rx}: need 2 views along each "
                          "direction with a rate above 1")
     dh = _parse_disparity(disparity) or (_estimate(arr[r // 2]) if c > 1 else (0.0, 0.0))
-    dv = _parse_disparity(disparity_v) or (_estimate(_transposed(arr[:, c // 2])) if r > 1 else (0.0, 0.0))
+    dv = _parse_disparity(disparity_v) or (_estimate(grid_column(arr, c // 2)) if r > 1 else (0.0, 0.0))
     kw = dict(options, progress=progress)
     settings = Options(**{k: v for k, v in options.items() if k in OPTION_NAMES})  # less backend, device, ...
     interpolation = None
@@ -177,7 +183,7 @@ def reconstruct_grid_with_info(
         interpolation = settings.guide_options.interpolation
         if interpolation == "auto":
             rows = ((row, dh) for row in arr) if rx > 1 else ()
-            columns = ((_transposed(arr[:, j]), dv) for j in range(c)) if ry > 1 else ()
+            columns = ((grid_column(arr, j), dv) for j in range(c)) if ry > 1 else ()
             interpolation = grid_interpolation(itertools.chain(rows, columns), settings.guide_options.refine_maps)
         kw["guide_options"] = replace(settings.guide_options, interpolation=interpolation)
     records: list = []
