@@ -7,7 +7,9 @@ the left-out views (and per view), mean SSIM, seconds, device.  Baselines in the
 table: linear blending, and DIBR (z-ordered 3-D warping of the two nearest inputs, the
 inputs sampled with Keys cubic, and again with Lanczos-3) with the ground-truth disparity
 where the scene has it (backgammon) and with lfcl's own per-pixel estimate everywhere; the
-summary gives each preset's margin over the strongest of blending and both DIBRs.
+summary gives each preset's margin over the strongest of blending and both DIBRs, and
+`balanced`'s over lfcl's render alone ("DIBR unshifted": DIBR with the unshifted hypothesis,
+no solve).
 
     python bench/tradeoff.py                      # presets + baselines on every shared scene
     python bench/tradeoff.py --sweep              # every knob, on DEFAULT_SWEEP_CASES
@@ -43,9 +45,10 @@ from lfcl.api import guide_maps  # noqa: E402
 from lfcl.baselines import blend, dibr  # noqa: E402
 from lfcl.disparity import disparity_maps, estimate_disparity, propagate_disparity  # noqa: E402
 from lfcl.grid import grid_column  # noqa: E402
-from lfcl.guide import GuideOptions  # noqa: E402
+from lfcl.guide import GuideOptions, light_field_guide, render_dense  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder, read_grid, read_image  # noqa: E402
 from lfcl.lenslet import add_shared_detail_to_views  # noqa: E402
+from lfcl.pipeline import from_float, to_float  # noqa: E402
 from lfcl.synthetic import make_scene  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data"
@@ -79,6 +82,8 @@ POINTS = {
                                               guide_options=GuideOptions(interpolation="lanczos3")),
     # the render's sampler: Keys cubic everywhere, the default before 2026-12-18's "auto"
     "balanced cubic render": dict(quality="balanced", maps="estimated", guide_options=_CUBIC_RENDER),
+    # the render without the unshifted hypothesis (the default before 2026-12-21's GuideOptions.unshifted)
+    "balanced no unshifted": dict(quality="balanced", maps="estimated", guide_options=GuideOptions(unshifted=0.0)),
     "best cubic render": dict(quality="best", maps="estimated", guide_options=_CUBIC_RENDER),
     # the whole solved EPI sheared back, the render with it (the default before 2026-12-21's GuideOptions.residual)
     "balanced render resampled": dict(quality="balanced", maps="estimated", guide_options=GuideOptions(residual=False)),
@@ -185,6 +190,17 @@ def load_case(name: str, rate: int, rows: int):
     return truth, disparity, maps
 
 
+def guide_render(inputs: np.ndarray, rate: int, maps: np.ndarray) -> np.ndarray:
+    """lfcl's guide render alone, no solve: DIBR with the sampler ``auto`` picks and the
+    unshifted hypothesis (``GuideOptions.unshifted``); a baseline, since it is a
+    depth-based render anyone could build from DIBR and blending (README "The unshifted hypothesis")."""
+    floats = to_float(inputs if inputs.ndim == 4 else inputs[..., None])
+    scale = np.ptp(floats, axis=(0, 1, 2))
+    options, sigma = light_field_guide(GuideOptions(), floats, maps, scale)
+    views = from_float(render_dense(floats, maps, rate, options, scale, sigma).values, inputs.dtype)
+    return views if inputs.ndim == 4 else views[..., 0]
+
+
 def pareto(points):
     """Indices of the points not beaten in both time and PSNR by another point."""
     keep = []
@@ -215,6 +231,11 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
             out.append({"case": case, "point": f"{label} ({kind} disparity)",
                         "seconds": round(time.perf_counter() - t0, 3), **s, "device": "host"})
             print(f"  {label + ' (' + kind + ')':<26} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB", flush=True)
+        t0 = time.perf_counter()
+        s = score(guide_render(inputs, rate, m), truth, rate)
+        out.append({"case": case, "point": f"DIBR unshifted ({kind} disparity)",
+                    "seconds": round(time.perf_counter() - t0, 3), **s, "device": "host"})
+        print(f"  {'DIBR unshifted (' + kind + ')':<26} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB", flush=True)
         if scene in LENSLET_SCENES:  # the same render with the detail neighbouring views share put back
             t0 = time.perf_counter()
             render = dibr(inputs.astype(np.float32), rate, m)  # unrounded: rounding twice costs 0.1-0.2 dB
@@ -264,6 +285,7 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
 
 COLOURS = {"linear blending": "C3", "DIBR (estimated disparity)": "C1", "DIBR (ground truth disparity)": "C2",
            "DIBR Lanczos-3 (estimated disparity)": "C5", "DIBR Lanczos-3 (ground truth disparity)": "C6",
+           "DIBR unshifted (estimated disparity)": "C8", "DIBR unshifted (ground truth disparity)": "C7",
            "fast": "C9", "balanced": "C0", "best": "C4"}
 
 
@@ -271,15 +293,20 @@ def summary_table(rows_out: list[dict]) -> list[str]:
     """One line per case: baselines (PSNR mean / min) and presets (PSNR mean / min, seconds)."""
     base = {"linear blending": "blend", "DIBR (estimated disparity)": "DIBR est.",
             "DIBR Lanczos-3 (estimated disparity)": "DIBR L3 est.", "DIBR (ground truth disparity)": "DIBR GT",
-            "DIBR Lanczos-3 (ground truth disparity)": "DIBR L3 GT"}
+            "DIBR Lanczos-3 (ground truth disparity)": "DIBR L3 GT",
+            "DIBR unshifted (estimated disparity)": "DIBR unshifted est.",
+            "DIBR unshifted (ground truth disparity)": "DIBR unshifted GT"}
     if any(r["point"].startswith("DIBR lenslet") for r in rows_out):
         base["DIBR lenslet (estimated disparity)"] = "DIBR lenslet"
     base_cols = list(base)
     preset_cols = list(dict.fromkeys(r["point"] for r in rows_out if r["device"] != "host"))
-    # the strongest baseline a user has with the same (estimated) maps: blending or either DIBR
+    # the strongest baseline a user has with the same (estimated) maps: blending or either DIBR;
+    # and lfcl's own render alone (DIBR with the unshifted hypothesis), which the solve starts from
     strongest = ("linear blending", "DIBR (estimated disparity)", "DIBR Lanczos-3 (estimated disparity)")
+    render_alone = "DIBR unshifted (estimated disparity)"
     head = (["case"] + list(base.values()) + [f"{p} (dB, s)" for p in preset_cols] + ["best/fast time"]
-            + [f"{p} - strongest" for p in ("fast", "balanced", "best") if p in preset_cols])
+            + [f"{p} - strongest" for p in ("fast", "balanced", "best") if p in preset_cols]
+            + [f"{p} - render alone" for p in ("balanced",) if p in preset_cols])
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for case in dict.fromkeys(r["case"] for r in rows_out):
         pts = {r["point"]: r for r in rows_out if r["case"] == case}
@@ -294,6 +321,8 @@ def summary_table(rows_out: list[dict]) -> list[str]:
         top = max(pts[c]["psnr_mean"] for c in strongest if c in pts)
         cells += [f"{pts[p]['psnr_mean'] - top:+.2f}" if p in pts else "-"
                   for p in ("fast", "balanced", "best") if p in preset_cols]
+        cells += [f"{pts[p]['psnr_mean'] - pts[render_alone]['psnr_mean']:+.2f}" if p in pts and render_alone in pts
+                  else "-" for p in ("balanced",) if p in preset_cols]
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 

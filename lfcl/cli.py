@@ -18,7 +18,7 @@ import numpy as np
 
 from . import __version__
 from .baselines import INTERPOLATIONS
-from .guide import GuideOptions
+from .guide import UNSHIFTED_LIMIT, GuideOptions
 from .options import FFT_SIZES, FRAME_FITS, FRAME_WINDOW, FRAMES, GUIDES, INITS, METHODS, PRECISIONS, SCHEDULES, SHEARS
 from .presets import DEFAULT_QUALITY, QUALITIES
 from .solvers import BACKENDS
@@ -123,6 +123,10 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
                    help="the guide's render samples the inputs with Keys cubic or Lanczos-3; auto (default): "
                         "whichever renders each inner input from its neighbours better (README 'The render's "
                         "interpolation')")
+    g.add_argument("--unshifted", type=_nonnegative_float, default=UNSHIFTED_LIMIT, metavar="PX",
+                   help="where the maps' disparity is at most PX px between inputs, the render takes the inputs' "
+                        "plain blend where they agree better unshifted than warped (default %(default)s; 0: never; "
+                        "README 'The unshifted hypothesis')")
     g.add_argument("--lambda-max", type=_positive_float, help="first threshold level (default: the preset's)")
     g.add_argument("--lambda-min", type=_positive_float, default=0.02, help="last threshold level (default 0.02)")
     g.add_argument("--schedule", choices=list(SCHEDULES), default="linear")
@@ -298,7 +302,8 @@ def solver_settings(args) -> dict:
                 schedule=args.schedule, tolerance=args.tolerance, init=args.init, shear=args.shear, frame=args.frame,
                 frame_fit=args.frame_fit, frame_window=args.frame_window, fft_size=args.fft_size, scales=args.scales,
                 luma_only=args.luma_only,
-                lenslet=args.lenslet, guide_options=GuideOptions(interpolation=args.render_interpolation))
+                lenslet=args.lenslet, guide_options=GuideOptions(interpolation=args.render_interpolation,
+                                                                     unshifted=args.unshifted))
 
 
 def _frame_line(result, source: str) -> str:

@@ -37,7 +37,16 @@ from .baselines import INTERPOLATIONS, choose_interpolation, spread_rows, warp_p
 from .checks import check_number
 
 __all__ = ["GuideOptions", "DenseRender", "render_dense", "consistency_sigma", "noise_level",
-           "resolve_interpolation", "light_field_guide"]
+           "resolve_interpolation", "light_field_guide", "unshifted_weight"]
+
+
+# The unshifted hypothesis (GuideOptions.unshifted, README "The unshifted hypothesis"): its
+# disparity limit in px between inputs, set on 67 bands' renders (2.5 px: the mean gain over
+# DIBR +0.048 dB, the worst -0.02; 1.5 px: +0.017; 3 px: +0.059 but -0.07 on Amethyst's
+# lower band), and the softmin's temperature as a share of the photo-consistency scale.
+UNSHIFTED_LIMIT = 2.5
+UNSHIFTED_TEMPERATURE = 0.5
+UNSHIFTED_RADIUS = 2  # the costs are averaged over 2 r + 1 px along the row
 
 
 @dataclass(frozen=True)
@@ -61,12 +70,16 @@ class GuideOptions:
     # the render's row sampler: cubic | lanczos3 | auto (chosen once per light field from the
     # inputs, lfcl.baselines.choose_interpolation; README "The render's interpolation")
     interpolation: str = "auto"
+    # the unshifted hypothesis: where the render's disparity is at most this many px between
+    # inputs, a pixel takes the inputs' linear blend as far as the two inputs agree better
+    # unshifted than warped through the maps (0: never; README "The unshifted hypothesis")
+    unshifted: float = UNSHIFTED_LIMIT
 
     def __post_init__(self):
         if self.interpolation not in ("auto",) + INTERPOLATIONS:
             raise ValueError(f"GuideOptions.interpolation must be auto or one of {', '.join(INTERPOLATIONS)}, "
                              f"got {self.interpolation!r}")
-        for name in ("sigma", "adaptive", "strength"):
+        for name in ("sigma", "adaptive", "strength", "unshifted"):
             check_number(f"GuideOptions.{name}", getattr(self, name), minimum=0)
         for name in ("single", "edge", "keep", "keep_floor"):
             check_number(f"GuideOptions.{name}", getattr(self, name), minimum=0, maximum=1)
@@ -144,6 +157,35 @@ def consistency_sigma(floats: np.ndarray, maps: np.ndarray, options: GuideOption
     return max(options.sigma, options.adaptive * typical, 1e-12)
 
 
+def _row_mean(x: np.ndarray, radius: int) -> np.ndarray:
+    """Mean over 2 radius + 1 px along each image row (the last axis), edge-replicated: along
+    rows only, so that bands of rows rendered apart agree."""
+    k = 2 * radius + 1
+    padded = np.pad(x, [(0, 0)] * (x.ndim - 1) + [(radius + 1, radius)], mode="edge")
+    sums = padded.cumsum(axis=-1)
+    return (sums[..., k:] - sums[..., :-k]) / k
+
+
+def unshifted_weight(warped_cost: np.ndarray, unshifted_cost: np.ndarray, disparity: np.ndarray,
+                     both: np.ndarray, temperature: float, limit: float) -> np.ndarray:
+    """Per pixel, how much of the inputs' unshifted blend the render takes: a softmin of the
+    two hypotheses' costs (the two inputs' mean absolute difference over 5 px of the row, warped
+    through the maps and unshifted), ``1 / (1 + exp((warped^2 - unshifted^2) / temperature^2))``
+    read the other way round, where both inputs see the pixel and its disparity is at most
+    ``limit`` px between inputs; 0 elsewhere.
+
+    Where the maps are right, warping makes the inputs agree and the blend gets ~0; where the
+    inputs agree better as they are (noisy or wrong maps on little texture, a lenslet camera's
+    shared detail, content that does not move), the blend is the better estimate.  The
+    limit keeps chance agreements at large disparity, where blending ghosts, out.
+    """
+    warped = _row_mean(warped_cost, UNSHIFTED_RADIUS)
+    unshifted = _row_mean(unshifted_cost, UNSHIFTED_RADIUS)
+    z = np.clip((warped**2 - unshifted**2) / max(temperature, 1e-12) ** 2, -50.0, 50.0)
+    weight = 1.0 / (1.0 + np.exp(-z))
+    return np.where(both & (np.abs(disparity) <= limit), weight, 0.0)
+
+
 def render_dense(floats: np.ndarray, maps: np.ndarray, dense_step: int, options: GuideOptions = GuideOptions(),
                  scale: float | np.ndarray = 1.0, sigma: float | None = None) -> DenseRender:
     """DIBR render, confidence and the pixels both inputs see, for every dense row between the inputs.
@@ -171,10 +213,16 @@ def render_dense(floats: np.ndarray, maps: np.ndarray, dense_step: int, options:
         if k == 0:
             values[r] = floats[i]
             continue
-        pair = warp_pair(floats, maps, i, k / dense_step, interpolation=options.interpolation)
-        image, mix, _ = pair.blend()
-        values[r] = image
+        t = k / dense_step
+        pair = warp_pair(floats, maps, i, t, interpolation=options.interpolation)
+        image, mix, disparity = pair.blend()
         differences[r] = (np.abs(pair.a - pair.b) * inverse_scale).mean(axis=-1)
+        if options.unshifted > 0:
+            unshifted = (np.abs(floats[i] - floats[i + 1]) * inverse_scale).mean(axis=-1)
+            weight = unshifted_weight(differences[r], unshifted, disparity, mix,
+                                      UNSHIFTED_TEMPERATURE * sigma, options.unshifted)[..., None]
+            image = (1 - weight) * image + weight * ((1 - t) * floats[i] + t * floats[i + 1])
+        values[r] = image
         kind[r] = np.where(mix, 2, np.where(pair.va | pair.vb, 1, 0))
         beyond[r] = pair.beyond_frame()
     inner = kind == 2

@@ -7,7 +7,7 @@ import pytest
 
 import lfcl
 from lfcl.baselines import INTERPOLATIONS, choose_interpolation, dibr
-from lfcl.guide import GuideOptions, noise_level, render_dense
+from lfcl.guide import GuideOptions, noise_level, render_dense, unshifted_weight
 from lfcl.metrics import psnr
 from lfcl.reference import SolverOptions, guided_data, solve
 from lfcl.synthetic import make_scene
@@ -28,7 +28,7 @@ def _left_out(views, truth, rate):
 def test_render_is_the_dibr_view_and_trusts_only_what_both_inputs_agree_on():
     scene, truth, maps = _scene()
     inputs = truth[::4]
-    values, conf, both = render_dense(inputs.astype(np.float64), maps, 4)
+    values, conf, both = render_dense(inputs.astype(np.float64), maps, 4, GuideOptions(unshifted=0.0))
     np.testing.assert_allclose(values, dibr(inputs.astype(np.float64), 4, maps, "auto"), atol=1e-6)
     assert values.shape == truth.shape and conf.shape == truth.shape[:3]
     assert np.all(conf[::4] == 1) and conf.min() >= 0 and conf.max() <= 1
@@ -41,6 +41,47 @@ def test_render_is_the_dibr_view_and_trusts_only_what_both_inputs_agree_on():
     assert looser[2].sum() > mid.sum()
     # both inputs see most of the background, not the holes and one-view pixels beside the disc
     assert both[::4].all() and 0.5 < both[2].mean() < 1 and np.all(conf[2][~both[2]] == 0)
+
+
+def test_the_unshifted_weight_prefers_the_hypothesis_under_which_the_inputs_agree():
+    w = 40
+    warped = np.zeros((1, w))
+    warped[0, 20:] = 1.0  # the maps make the inputs agree on the left half only
+    unshifted = 1.0 - warped
+    disparity = np.ones((1, w))
+    disparity[0, 36:] = 3.0  # beyond the 2.5 px limit
+    both = np.ones((1, w), bool)
+    both[0, 30] = False  # one input only
+    weight = unshifted_weight(warped, unshifted, disparity, both, temperature=0.25, limit=2.5)[0]
+    np.testing.assert_allclose(weight[:14], 0.0, atol=1e-6)  # the maps are right: the render stays
+    np.testing.assert_allclose(weight[26:30], 1.0, atol=1e-6)  # unshifted they agree: the blend
+    # a mean along the row softens the edge
+    assert np.all(np.diff(weight[14:26]) >= 0) and 0 < weight[19] < weight[20] < 1
+    np.testing.assert_array_equal(weight[[30, 36, 39]], 0.0)
+    assert np.all(unshifted_weight(warped, unshifted, disparity, both, 0.25, limit=0.0) == 0)
+
+
+def test_the_unshifted_hypothesis_repairs_a_still_layer_the_maps_call_moving():
+    # one still texture (disparity 0) whose maps say 2 px on a stretch of each row: there the
+    # warped inputs disagree and the plain blend is the truth
+    rng = np.random.default_rng(11)
+    texture = rng.random((4, 80, 3))
+    inputs = np.stack([texture, texture, texture])
+    wrong = np.zeros(inputs.shape[:3])
+    wrong[:, :, 30:50] = 2.0
+    before = render_dense(inputs, wrong, 2, GuideOptions(unshifted=0.0)).values
+    after = render_dense(inputs, wrong, 2).values
+    inner = slice(34, 46)
+    assert psnr(before[1][:, inner], texture[:, inner], 1.0) < 15
+    np.testing.assert_allclose(after[1][:, inner], texture[:, inner], atol=1e-5)
+    _, truth, maps = _scene(disparities=(0.0, 1.5), rate=2)
+    floats = truth[::2].astype(np.float64)
+    right = render_dense(floats, maps, 2).values
+    plain = render_dense(floats, maps, 2, GuideOptions(unshifted=0.0)).values
+    assert abs(_left_out(right, truth, 2) - _left_out(plain, truth, 2)) < 0.05
+    # along rows only: a band of rows renders as those rows of the whole
+    band = render_dense(floats[:, 2:5], maps[:, 2:5], 2).values
+    np.testing.assert_allclose(band, right[:, 2:5], atol=1e-6)
 
 
 def test_a_pixel_one_input_sees_because_the_other_sees_it_outside_its_image_is_beyond_the_frame():
