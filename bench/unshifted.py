@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from quality import score  # noqa: E402
 from sampler import ROWS, band_cases, tower4d_cases  # noqa: E402
-from tradeoff import ALL_CASES, load_case  # noqa: E402
+from tradeoff import ALL_CASES, DATA, load_case  # noqa: E402
 
 from lfcl.guide import UNSHIFTED_LIMIT, GuideOptions, light_field_guide, render_dense  # noqa: E402
 from lfcl.pipeline import from_float, to_float  # noqa: E402
@@ -70,6 +70,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "out" / "unshifted.json")
     args = ap.parse_args(argv)
+    if not (DATA / "hci_tower_4d").is_dir():
+        print(f"{DATA} not found: this bench needs ../shared/data", file=sys.stderr)
+        return 2
     t0 = time.perf_counter()
     results = [evaluate(*c) for c in cases()]
     summary = []

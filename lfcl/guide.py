@@ -15,6 +15,11 @@ render can be trusted:
   (content entering the frame at the EPI's ends, where nothing is occluded);
 * where neither does (a hole filled from the background), 0.
 
+Where the maps' disparity is small, each pixel of the render also weighs the inputs taken
+unshifted (their plain blend) against the warped ones, by which hypothesis makes the two
+inputs agree (:func:`unshifted_weight`, ``GuideOptions.unshifted``): wrong maps on little
+texture and detail that does not move with the scene (a lenslet camera's) then cost less.
+
 So the sparse prior repairs holes, occlusion edges and depth errors, where the render is
 not photo-consistent, and leaves what the render got right.  The output views mix the two
 again: the render with weight ``keep`` x confidence, but at least ``keep_floor`` where both
@@ -41,10 +46,12 @@ __all__ = ["GuideOptions", "DenseRender", "render_dense", "consistency_sigma", "
 
 
 # The unshifted hypothesis (GuideOptions.unshifted, README "The unshifted hypothesis"): its
-# disparity limit in px between inputs, set on 67 bands' renders (2.5 px: the mean gain over
-# DIBR +0.048 dB, the worst -0.02; 1.5 px: +0.017; 3 px: +0.059 but -0.07 on Amethyst's
-# lower band), and the softmin's temperature as a share of the photo-consistency scale.
-UNSHIFTED_LIMIT = 2.5
+# disparity limit in px between inputs (from the renders of ``python bench/unshifted.py`` and
+# the disparity sweep, ``python bench/slopes.py``: a wider limit gains on real bands but lets
+# blends in where the maps are nearly right and the inputs disagree unshifted, which costs a
+# sharp, finely textured layer at 2.33 px between inputs 3-4 dB), the softmin's temperature
+# as a share of the photo-consistency scale, and the costs' window along the row.
+UNSHIFTED_LIMIT = 2.0
 UNSHIFTED_TEMPERATURE = 0.5
 UNSHIFTED_RADIUS = 2  # the costs are averaged over 2 r + 1 px along the row
 
