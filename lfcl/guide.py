@@ -176,15 +176,15 @@ def _row_mean(x: np.ndarray, radius: int) -> np.ndarray:
 def unshifted_weight(warped_cost: np.ndarray, unshifted_cost: np.ndarray, disparity: np.ndarray,
                      both: np.ndarray, temperature: float, limit: float) -> np.ndarray:
     """Per pixel, how much of the inputs' unshifted blend the render takes: a softmin of the
-    two hypotheses' costs (the two inputs' mean absolute difference over 5 px of the row, warped
-    through the maps and unshifted), ``1 / (1 + exp((warped^2 - unshifted^2) / temperature^2))``
-    read the other way round, where both inputs see the pixel and its disparity is at most
-    ``limit`` px between inputs; 0 elsewhere.
+    two hypotheses' costs w and u (the two inputs' mean absolute difference over 5 px of the
+    row, warped through the maps and unshifted), ``1 / (1 + exp(-(w^2 - u^2) / temperature^2))``,
+    where both inputs see the pixel and its disparity is at most ``limit`` px between inputs;
+    0 elsewhere.
 
     Where the maps are right, warping makes the inputs agree and the blend gets ~0; where the
     inputs agree better as they are (noisy or wrong maps on little texture, a lenslet camera's
     shared detail, content that does not move), the blend is the better estimate.  The
-    limit keeps chance agreements at large disparity, where blending ghosts, out.
+    limit keeps the blend out where the scene moves, where it ghosts.
     """
     warped = _row_mean(warped_cost, UNSHIFTED_RADIUS)
     unshifted = _row_mean(unshifted_cost, UNSHIFTED_RADIUS)
