@@ -215,6 +215,8 @@ def render_dense(floats: np.ndarray, maps: np.ndarray, dense_step: int, options:
     differences = np.zeros((dense, h, w), np.float32)
     kind = np.zeros((dense, h, w), np.int8)  # 2: both inputs see the pixel, 1: one does, 0: a hole
     beyond = np.zeros((dense, h, w), bool)  # one sees it, the other's view of it is outside its image
+    if options.unshifted > 0:  # the two inputs' difference unshifted: one per gap, whatever the row in it
+        unshifted_costs = (np.abs(np.diff(floats, axis=0)) * inverse_scale).mean(axis=-1)
     for r in range(dense):
         i, k = divmod(r, dense_step)
         if k == 0:
@@ -225,8 +227,7 @@ def render_dense(floats: np.ndarray, maps: np.ndarray, dense_step: int, options:
         image, mix, disparity = pair.blend()
         differences[r] = (np.abs(pair.a - pair.b) * inverse_scale).mean(axis=-1)
         if options.unshifted > 0:
-            unshifted = (np.abs(floats[i] - floats[i + 1]) * inverse_scale).mean(axis=-1)
-            weight = unshifted_weight(differences[r], unshifted, disparity, mix,
+            weight = unshifted_weight(differences[r], unshifted_costs[i], disparity, mix,
                                       UNSHIFTED_TEMPERATURE * sigma, options.unshifted)[..., None]
             image = (1 - weight) * image + weight * ((1 - t) * floats[i] + t * floats[i + 1])
         values[r] = image
