@@ -29,6 +29,8 @@ import csv
 import json
 import sys
 import time
+from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +47,7 @@ from lfcl.api import guide_maps  # noqa: E402
 from lfcl.baselines import blend, dibr  # noqa: E402
 from lfcl.disparity import disparity_maps, estimate_disparity, propagate_disparity  # noqa: E402
 from lfcl.grid import grid_column  # noqa: E402
-from lfcl.guide import GuideOptions, light_field_guide, render_dense  # noqa: E402
+from lfcl.guide import UNSHIFTED_LIMIT, GuideOptions, light_field_guide, render_dense  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder, read_grid, read_image  # noqa: E402
 from lfcl.lenslet import add_shared_detail_to_views  # noqa: E402
 from lfcl.pipeline import from_float, to_float  # noqa: E402
@@ -190,15 +192,26 @@ def load_case(name: str, rate: int, rows: int):
     return truth, disparity, maps
 
 
-def guide_render(inputs: np.ndarray, rate: int, maps: np.ndarray) -> np.ndarray:
-    """lfcl's guide render alone, no solve: DIBR with the sampler ``auto`` picks and the
-    unshifted hypothesis (``GuideOptions.unshifted``); a baseline, since it is a
-    depth-based render anyone could build from DIBR and blending (README "The unshifted hypothesis")."""
+def guide_renders(inputs: np.ndarray, rate: int, maps: np.ndarray, limits: Sequence[float]) -> tuple[str, dict]:
+    """lfcl's guide render alone, no solve, for each unshifted-hypothesis limit in ``limits``:
+    (the sampler ``auto`` picked, {limit: views}): DIBR with that sampler and the unshifted
+    hypothesis (``GuideOptions.unshifted``), the sampler and the consistency scale resolved
+    once, as the library does."""
     floats = to_float(inputs if inputs.ndim == 4 else inputs[..., None])
     scale = np.ptp(floats, axis=(0, 1, 2))
     options, sigma = light_field_guide(GuideOptions(), floats, maps, scale)
-    views = from_float(render_dense(floats, maps, rate, options, scale, sigma).values, inputs.dtype)
-    return views if inputs.ndim == 4 else views[..., 0]
+    out = {}
+    for limit in limits:
+        rendered = render_dense(floats, maps, rate, replace(options, unshifted=limit), scale, sigma).values
+        views = from_float(rendered, inputs.dtype)
+        out[limit] = views if inputs.ndim == 4 else views[..., 0]
+    return options.interpolation, out
+
+
+def guide_render(inputs: np.ndarray, rate: int, maps: np.ndarray) -> np.ndarray:
+    """lfcl's guide render alone at the default limit: a baseline, since it is a depth-based
+    render anyone could build from DIBR and blending (README "The unshifted hypothesis")."""
+    return guide_renders(inputs, rate, maps, (UNSHIFTED_LIMIT,))[1][UNSHIFTED_LIMIT]
 
 
 def pareto(points):

@@ -19,7 +19,6 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -30,10 +29,9 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from quality import score  # noqa: E402
 from sampler import ROWS, band_cases, tower4d_cases  # noqa: E402
-from tradeoff import ALL_CASES, DATA, load_case  # noqa: E402
+from tradeoff import ALL_CASES, DATA, guide_renders, load_case  # noqa: E402
 
-from lfcl.guide import UNSHIFTED_LIMIT, GuideOptions, light_field_guide, render_dense  # noqa: E402
-from lfcl.pipeline import from_float, to_float  # noqa: E402
+from lfcl.guide import UNSHIFTED_LIMIT  # noqa: E402
 
 LIMITS = (0.0, 1.5, 2.0, UNSHIFTED_LIMIT, 3.0, 99.0)
 
@@ -51,14 +49,10 @@ def cases():
 
 def evaluate(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: int) -> dict:
     inputs = truth[::rate]
-    floats = to_float(inputs if inputs.ndim == 4 else inputs[..., None])
-    scale = np.ptp(floats, axis=(0, 1, 2))
-    options, sigma = light_field_guide(GuideOptions(), floats, maps, scale)  # sampler and scale: the library's
-    case = {"part": part, "case": label, "rate": rate, "interpolation": options.interpolation}
-    for limit in LIMITS:
-        views = from_float(render_dense(floats, maps, rate, replace(options, unshifted=limit), scale, sigma).values,
-                           inputs.dtype)
-        case[f"limit {limit:g}"] = score(views if inputs.ndim == 4 else views[..., 0], truth, rate)["psnr_mean"]
+    interpolation, renders = guide_renders(inputs, rate, maps, LIMITS)
+    case = {"part": part, "case": label, "rate": rate, "interpolation": interpolation}
+    for limit, views in renders.items():
+        case[f"limit {limit:g}"] = score(views, truth, rate)["psnr_mean"]
     plain = case["limit 0"]
     print(f"{part:<8} {label:<42} DIBR {plain:6.2f} dB | "
           + " ".join(f"{k[6:]} {case[k] - plain:+.2f}" for k in case if k.startswith("limit ") and k != "limit 0"),
