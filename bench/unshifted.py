@@ -33,7 +33,7 @@ from tradeoff import ALL_CASES, DATA, guide_renders, load_case  # noqa: E402
 
 from lfcl.guide import UNSHIFTED_LIMIT  # noqa: E402
 
-LIMITS = (0.0, 1.5, 2.0, UNSHIFTED_LIMIT, 3.0, 99.0)
+LIMITS = (0.0, 1.5, 2.0, 2.5, 3.0, 99.0)  # 0: plain DIBR; UNSHIFTED_LIMIT is one of them
 
 
 def cases():
