@@ -5,9 +5,10 @@ Each point is one reconstruction of a band of image rows (every R-th view in, th
 are the truth) with one knob changed from lfcl's defaults; reported: mean and min PSNR of
 the left-out views (and per view), mean SSIM, seconds, device.  Baselines in the same
 table: linear blending, and DIBR (z-ordered 3-D warping of the two nearest inputs, the
-inputs sampled with Keys cubic, and again with Lanczos-3) with the ground-truth disparity
+inputs sampled with Keys cubic, and again with Lanczos-3, each also with the next input on
+each side mixed in where the inputs choose it: "outer") with the ground-truth disparity
 where the scene has it (backgammon) and with lfcl's own per-pixel estimate everywhere; the
-summary gives each preset's margin over the strongest of blending and both DIBRs, and
+summary gives each preset's margin over the strongest of blending and the DIBRs, and
 `balanced`'s over lfcl's render alone ("DIBR unshifted": DIBR with the unshifted hypothesis,
 no solve).
 
@@ -237,9 +238,12 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
     for kind, m in maps.items():
         # the floor (Keys cubic sampling, as in 9919d92) and the same render with Lanczos-3
         # sampling, stronger on the clean scenes: lfcl is compared with the stronger of the two
-        for sampler, label in (("cubic", "DIBR"), ("lanczos3", "DIBR Lanczos-3")):
+        # and both again with the outer views where the inputs choose them (lfcl.baselines.dibr's
+        # outer="auto"): the strongest DIBR lfcl has, since lfcl's render draws on them too
+        for sampler, label, outer in (("cubic", "DIBR", False), ("lanczos3", "DIBR Lanczos-3", False),
+                                      ("cubic", "DIBR outer", "auto"), ("lanczos3", "DIBR Lanczos-3 outer", "auto")):
             t0 = time.perf_counter()
-            views = dibr(inputs, rate, m, sampler)
+            views = dibr(inputs, rate, m, sampler, outer=outer)
             s = score(views, truth, rate)
             out.append({"case": case, "point": f"{label} ({kind} disparity)",
                         "seconds": round(time.perf_counter() - t0, 3), **s, "device": "host"})
@@ -299,6 +303,7 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
 COLOURS = {"linear blending": "C3", "DIBR (estimated disparity)": "C1", "DIBR (ground truth disparity)": "C2",
            "DIBR Lanczos-3 (estimated disparity)": "C5", "DIBR Lanczos-3 (ground truth disparity)": "C6",
            "DIBR unshifted (estimated disparity)": "C8", "DIBR unshifted (ground truth disparity)": "C7",
+           "DIBR outer (estimated disparity)": "k", "DIBR Lanczos-3 outer (estimated disparity)": "0.45",
            "fast": "C9", "balanced": "C0", "best": "C4"}
 
 
@@ -307,15 +312,20 @@ def summary_table(rows_out: list[dict]) -> list[str]:
     base = {"linear blending": "blend", "DIBR (estimated disparity)": "DIBR est.",
             "DIBR Lanczos-3 (estimated disparity)": "DIBR L3 est.", "DIBR (ground truth disparity)": "DIBR GT",
             "DIBR Lanczos-3 (ground truth disparity)": "DIBR L3 GT",
+            "DIBR outer (estimated disparity)": "DIBR outer est.",
+            "DIBR Lanczos-3 outer (estimated disparity)": "DIBR L3 outer est.",
+            "DIBR outer (ground truth disparity)": "DIBR outer GT",
+            "DIBR Lanczos-3 outer (ground truth disparity)": "DIBR L3 outer GT",
             "DIBR unshifted (estimated disparity)": "DIBR unshifted est.",
             "DIBR unshifted (ground truth disparity)": "DIBR unshifted GT"}
     if any(r["point"].startswith("DIBR lenslet") for r in rows_out):
         base["DIBR lenslet (estimated disparity)"] = "DIBR lenslet"
     base_cols = list(base)
     preset_cols = list(dict.fromkeys(r["point"] for r in rows_out if r["device"] != "host"))
-    # the strongest baseline a user has with the same (estimated) maps: blending or either DIBR;
+    # the strongest baseline a user has with the same (estimated) maps: blending or any DIBR;
     # and lfcl's own render alone (DIBR with the unshifted hypothesis), which the solve starts from
-    strongest = ("linear blending", "DIBR (estimated disparity)", "DIBR Lanczos-3 (estimated disparity)")
+    strongest = ("linear blending", "DIBR (estimated disparity)", "DIBR Lanczos-3 (estimated disparity)",
+                 "DIBR outer (estimated disparity)", "DIBR Lanczos-3 outer (estimated disparity)")
     render_alone = "DIBR unshifted (estimated disparity)"
     head = (["case"] + list(base.values()) + [f"{p} (dB, s)" for p in preset_cols] + ["best/fast time"]
             + [f"{p} - strongest" for p in ("fast", "balanced", "best") if p in preset_cols]

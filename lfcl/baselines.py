@@ -25,9 +25,10 @@ import numpy as np
 
 from .epi import sample_rows
 
-__all__ = ["blend", "dibr", "blend_grid", "dibr_grid", "warp_pair", "WarpedPair", "forward_warp", "fill_holes",
-           "INTERPOLATIONS", "choose_interpolation", "interpolation_errors", "choose_interpolation_for",
-           "SamplerEvidence"]
+__all__ = ["blend", "dibr", "blend_grid", "dibr_grid", "warp_pair", "warp_view", "WarpedPair", "forward_warp",
+           "fill_holes", "INTERPOLATIONS", "choose_interpolation", "interpolation_errors", "choose_render_for",
+           "SamplerEvidence", "OuterEvidence", "outer_view_errors", "choose_outer", "add_outer_views",
+           "mix_outer_views", "median_pair_difference", "OUTER_SPREAD"]
 
 # the render's row samplers (lfcl.epi.sample_rows).  Lanczos-3 keeps more fine texture at
 # fractional shifts and is 0.01-0.32 dB stronger on the clean scenes of bench/tradeoff.py;
@@ -198,6 +199,20 @@ class WarpedPair:
         return fill_holes(wa * self.a + wb * self.b, disp, va | vb), mix, disp
 
 
+def warp_view(floats: np.ndarray, disparities: np.ndarray, j: int, position: float, close_cracks: bool = True,
+              interpolation: str = "cubic") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Input j (float views (n, H, W[, C]), maps (n, H, W)) as seen from ``position`` (in input
+    spacings, j + s for a shift s): (image, the novel view's disparity as seen from j, where j
+    sees the novel pixel).  Novel x is at x + s d in view j; the map is forward-warped and
+    z-ordered (:func:`forward_warp`), its cracks closed unless ``close_cracks=False``."""
+    shift = position - j
+    x = np.arange(floats.shape[2])[None, :].astype(np.float64)
+    _, d, valid = forward_warp(disparities[j], disparities[j], shift)
+    if close_cracks:  # a crack is not a disocclusion: the input sees it, sample it there
+        d, valid = fill_cracks(d, valid)
+    return _sample_rows(floats[j], x + shift * np.where(valid, d, 0.0), interpolation), d, valid
+
+
 def warp_pair(floats: np.ndarray, disparities: np.ndarray, i: int, t: float, close_cracks: bool = True,
               interpolation: str = "cubic") -> WarpedPair:
     """Inputs i and i + 1 (float views (n, H, W[, C]), maps (n, H, W)) warped to fraction t;
@@ -205,18 +220,71 @@ def warp_pair(floats: np.ndarray, disparities: np.ndarray, i: int, t: float, clo
     ``interpolation``: the row sampler, one of INTERPOLATIONS."""
     if interpolation not in INTERPOLATIONS:
         raise ValueError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {interpolation!r}")
-    x = np.arange(floats.shape[2])[None, :].astype(np.float64)
-    # the novel view's disparity as seen from each input (forward-warped, z-ordered) ...
-    _, da, va = forward_warp(disparities[i], disparities[i], t)
-    _, db, vb = forward_warp(disparities[i + 1], disparities[i + 1], t - 1)
-    if close_cracks:  # a crack is not a disocclusion: the input sees it, sample it there
-        da, va = fill_cracks(da, va)
-        db, vb = fill_cracks(db, vb)
-    # ... through which each input is sampled: novel x is at x + t d in view i and at
-    # x - (1 - t) d in view i + 1
-    a = _sample_rows(floats[i], x + t * np.where(va, da, 0.0), interpolation)
-    b = _sample_rows(floats[i + 1], x - (1 - t) * np.where(vb, db, 0.0), interpolation)
+    a, da, va = warp_view(floats, disparities, i, i + t, close_cracks, interpolation)
+    b, db, vb = warp_view(floats, disparities, i + 1, i + t, close_cracks, interpolation)
     return WarpedPair(a, b, va, vb, da, db, t)
+
+
+def mix_outer_views(floats: np.ndarray, disparities: np.ndarray, position: float, inner: tuple[int, int],
+                    outer: tuple[int, int], image: np.ndarray, both: np.ndarray, disparity: np.ndarray,
+                    interpolation: str, spread: float, inverse_scale: np.ndarray | float = 1.0) -> np.ndarray:
+    """The two-view render ``image`` at ``position`` from the ``inner`` inputs (``both``, its
+    ``disparity``: :meth:`WarpedPair.blend`) with the ``outer`` inputs mixed in where they see
+    the same surface (their warped disparity within 1 px) and both inner inputs blend: each
+    view weighs 1 / its distance (as the inner two do in the distance blend) times, for an
+    outer one, ``exp(-(|outer - image| / spread)^2)`` (the mean absolute difference over
+    the channels, times ``inverse_scale``), so an outer view that disagrees (its larger
+    shift carries the maps' errors further, or it sees another surface) drops out.
+
+    The captured views' noise and each one's own sampling error average down over four
+    views; where the views are clean and the maps err, the farther views cost instead, which
+    :func:`outer_view_errors` tells from the inputs (README "The outer views")."""
+    flat = image.ndim == 2
+    if flat:
+        image = image[..., None]
+    weights = np.full(both.shape, sum(1 / abs(position - i) for i in inner))
+    total = weights[..., None] * image
+    for j in outer:
+        if not 0 <= j < len(floats):
+            continue
+        seen, d, valid = warp_view(floats, disparities, j, position, interpolation=interpolation)
+        if flat:
+            seen = seen[..., None]
+        same = valid & both & (np.abs(np.where(valid, d, 0.0) - disparity) <= 1.0)
+        agree = np.exp(-(((np.abs(seen - image) * inverse_scale).mean(axis=-1) / max(spread, 1e-12)) ** 2))
+        w = np.where(same, agree / abs(position - j), 0.0)
+        total = total + w[..., None] * seen
+        weights = weights + w
+    out = total / weights[..., None]
+    return out[..., 0] if flat else out
+
+
+def add_outer_views(floats: np.ndarray, disparities: np.ndarray, i: int, t: float, image: np.ndarray,
+                    both: np.ndarray, disparity: np.ndarray, interpolation: str, spread: float,
+                    inverse_scale: np.ndarray | float = 1.0) -> np.ndarray:
+    """:func:`mix_outer_views` for the view at fraction t between inputs i and i + 1: the
+    next input on each side, i - 1 and i + 2, mixed into their render."""
+    return mix_outer_views(floats, disparities, i + t, (i, i + 1), (i - 1, i + 2), image, both, disparity,
+                           interpolation, spread, inverse_scale)
+
+
+def median_pair_difference(floats: np.ndarray, disparities: np.ndarray, interpolation: str,
+                           inverse_scale: np.ndarray | float = 1.0, max_rows: int = 64) -> float:
+    """The median over the pixels both inputs see of the two warped inputs' mean absolute
+    difference over the channels (times ``inverse_scale``), half-way between consecutive
+    inputs, on up to ``max_rows`` image rows spread over the image: how far two views that
+    the maps align typically disagree (noise, sampling, the maps' errors); 0 with no such pixel."""
+    floats = np.asarray(floats)  # in its own precision: the guide's scale is computed in float32
+    rows = spread_rows(floats.shape[1], max_rows)
+    sub, sub_maps = floats[:, rows], np.asarray(disparities)[:, rows]
+    diffs = []
+    for i in range(len(floats) - 1):
+        pair = warp_pair(sub, sub_maps, i, 0.5, interpolation=interpolation)
+        _, mix, _ = pair.blend()
+        difference = np.abs(pair.a - pair.b) * inverse_scale
+        diffs.append((difference.mean(axis=-1) if difference.ndim == 3 else difference)[mix])
+    values = np.concatenate(diffs) if diffs else np.zeros(0)
+    return float(np.median(values)) if values.size else 0.0
 
 
 def spread_rows(height: int, max_rows: int) -> np.ndarray:
@@ -232,6 +300,10 @@ INFORMATIVE = 0.1  # the least share of the leave-one-out's pixels at fractional
 # neighbours (where cubic won it by 0.1-0.3 %, Amethyst x8 and Backgammon x4, Lanczos-3 rendered
 # the left-out views better; by 1.5 %, Lytro, cubic did: README)
 CUBIC_MARGIN = 0.01
+# the outer views' photometric spread, x the median difference of two aligned inputs
+# (median_pair_difference): 4 (the guide's consistency scale) to 16 rendered the left-out
+# views of the shared cases alike within 0.08 dB, 8 best on most (README "The outer views")
+OUTER_SPREAD = 8.0
 
 
 @dataclass
@@ -267,7 +339,7 @@ def interpolation_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: 
     input's own disparity), on up to ``max_rows`` image rows spread over the image; the
     squared error summed over the pixels whose disparity is more than WHOLE_PIXEL from a whole
     number.  Evidence from several light fields adds up (``+``: a grid's rows and columns
-    make one choice for all, :func:`choose_interpolation_for`)."""
+    make one choice for all, :func:`choose_render_for`)."""
     floats = np.asarray(floats, dtype=np.float64)
     disparities = np.asarray(disparities, dtype=np.float64)
     n, h = floats.shape[:2]
@@ -287,13 +359,70 @@ def interpolation_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: 
     return evidence
 
 
-def choose_interpolation_for(light_fields: Iterable[tuple[np.ndarray, np.ndarray]], max_rows: int = 64) -> str:
-    """One sampler for several light fields, (views, maps) each (a grid's rows and columns):
-    their :func:`interpolation_errors` added up, then :meth:`SamplerEvidence.choice`."""
-    total = SamplerEvidence(dict.fromkeys(INTERPOLATIONS, 0.0), 0, 0)
+@dataclass
+class OuterEvidence:
+    """What the inputs say about the outer views (:func:`outer_view_errors`): per sampler,
+    the leave-one-out squared error with the two inner views and with the outer ones mixed
+    in, summed over the ``pixels`` where they differ (both inner views blend)."""
+
+    two: dict[str, float]
+    four: dict[str, float]
+    pixels: int
+
+    def __add__(self, other: OuterEvidence) -> OuterEvidence:
+        return OuterEvidence({k: self.two[k] + other.two[k] for k in INTERPOLATIONS},
+                             {k: self.four[k] + other.four[k] for k in INTERPOLATIONS}, self.pixels + other.pixels)
+
+    def choice(self, interpolation: str) -> bool:
+        """Mix the outer views in unless they predict the inputs worse with this sampler;
+        also where the inputs cannot tell (fewer than 4): on the shared cases of 3 inputs
+        they rendered the left-out views 0.02-0.19 dB better (README "The outer views")."""
+        return self.pixels == 0 or self.four[interpolation] <= self.two[interpolation]
+
+
+def outer_view_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> OuterEvidence:
+    """Leave-one-out on these inputs: each inner input i rendered from i - 1 and i + 1, and
+    again with i - 2 and i + 2 mixed in (:func:`mix_outer_views`, their spread OUTER_SPREAD x
+    :func:`median_pair_difference`), for each of INTERPOLATIONS, on up to ``max_rows`` image
+    rows spread over the image; inputs with no outer neighbour are skipped (fewer than 4
+    inputs: no evidence).  Evidence from several light fields adds up (``+``)."""
+    floats = np.asarray(floats, dtype=np.float64)
+    disparities = np.asarray(disparities, dtype=np.float64)
+    n, h = floats.shape[:2]
+    evidence = OuterEvidence(dict.fromkeys(INTERPOLATIONS, 0.0), dict.fromkeys(INTERPOLATIONS, 0.0), 0)
+    if n < 4:
+        return evidence
+    rows = spread_rows(h, max_rows)
+    sub, sub_maps = floats[:, rows], disparities[:, rows]
+    spreads = {k: OUTER_SPREAD * median_pair_difference(sub, sub_maps, k) for k in INTERPOLATIONS}
+    pixels = 0
+    for i in range(1, n - 1):
+        if i - 2 < 0 and i + 2 >= n:
+            continue
+        for k in INTERPOLATIONS:
+            a, da, va = warp_view(sub, sub_maps, i - 1, i, interpolation=k)
+            b, db, vb = warp_view(sub, sub_maps, i + 1, i, interpolation=k)
+            image, both, disparity = WarpedPair(a, b, va, vb, da, db, 0.5).blend()
+            four = mix_outer_views(sub, sub_maps, i, (i - 1, i + 1), (i - 2, i + 2), image, both, disparity, k,
+                                   spreads[k])
+            evidence.two[k] += float(((image - sub[i]) ** 2)[both].sum())
+            evidence.four[k] += float(((four - sub[i]) ** 2)[both].sum())
+        pixels += int(both.sum())
+    evidence.pixels = pixels
+    return evidence
+
+
+def choose_render_for(light_fields: Iterable[tuple[np.ndarray, np.ndarray]], max_rows: int = 64) -> tuple[str, bool]:
+    """One sampler and one outer-view choice for several light fields, (views, maps) each (a
+    grid's rows and columns): their :func:`interpolation_errors` and :func:`outer_view_errors`
+    added up, then :meth:`SamplerEvidence.choice` and :meth:`OuterEvidence.choice`."""
+    sampler = SamplerEvidence(dict.fromkeys(INTERPOLATIONS, 0.0), 0, 0)
+    outer = OuterEvidence(dict.fromkeys(INTERPOLATIONS, 0.0), dict.fromkeys(INTERPOLATIONS, 0.0), 0)
     for floats, disparities in light_fields:
-        total = total + interpolation_errors(floats, disparities, max_rows)
-    return total.choice()
+        sampler = sampler + interpolation_errors(floats, disparities, max_rows)
+        outer = outer + outer_view_errors(floats, disparities, max_rows)
+    interpolation = sampler.choice()
+    return interpolation, outer.choice(interpolation)
 
 
 def choose_interpolation(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> str:
@@ -304,23 +433,43 @@ def choose_interpolation(floats: np.ndarray, disparities: np.ndarray, max_rows: 
     return interpolation_errors(floats, disparities, max_rows).choice()
 
 
-def dibr(views: np.ndarray, rate: int, disparities: np.ndarray, interpolation: str = "cubic") -> np.ndarray:
+def choose_outer(floats: np.ndarray, disparities: np.ndarray, interpolation: str, max_rows: int = 64) -> bool:
+    """Whether the render mixes in the outer views for this light field and sampler, from its
+    inputs alone (:func:`outer_view_errors`, :meth:`OuterEvidence.choice`)."""
+    return outer_view_errors(floats, disparities, max_rows).choice(interpolation)
+
+
+def dibr(views: np.ndarray, rate: int, disparities: np.ndarray, interpolation: str = "cubic",
+         outer: bool | str = False) -> np.ndarray:
     """Render the views between inputs from the two nearest inputs and their disparity maps.
 
     views: (n, H, W[, C]); disparities: (n, H, W), px between consecutive inputs;
     ``interpolation``: the row sampler, one of INTERPOLATIONS or ``"auto"``
-    (:func:`choose_interpolation`).  Returns ((n - 1) * rate + 1, H, W[, C]) in the dtype of
-    ``views`` (inputs copied).
+    (:func:`choose_interpolation`); ``outer``: also mix in the next input on each side where
+    it agrees (:func:`add_outer_views`, spread OUTER_SPREAD x :func:`median_pair_difference`),
+    True, False (the two-view DIBR of 9919d92) or ``"auto"`` (:func:`choose_outer`).  Returns
+    ((n - 1) * rate + 1, H, W[, C]) in the dtype of ``views`` (inputs copied).
     """
     views = np.asarray(views)
     disparities = np.asarray(disparities, dtype=np.float64)
     if disparities.shape != views.shape[:3]:
         raise ValueError(f"disparities must have shape {views.shape[:3]}, got {disparities.shape}")
+    if outer not in (True, False, "auto"):
+        raise ValueError(f"outer must be True, False or 'auto', got {outer!r}")
     floats = views.astype(np.float64)
     if interpolation == "auto":
         interpolation = choose_interpolation(floats, disparities)
-    return _dense_row(views, rate,
-                      lambda i, t: warp_pair(floats, disparities, i, t, interpolation=interpolation).blend()[0])
+    if outer == "auto":
+        outer = choose_outer(floats, disparities, interpolation)
+    spread = OUTER_SPREAD * median_pair_difference(floats, disparities, interpolation) if outer else 0.0
+
+    def between(i: int, t: float) -> np.ndarray:
+        image, both, disparity = warp_pair(floats, disparities, i, t, interpolation=interpolation).blend()
+        if outer:
+            image = add_outer_views(floats, disparities, i, t, image, both, disparity, interpolation, spread)
+        return image
+
+    return _dense_row(views, rate, between)
 
 
 def _grid_passes(views: np.ndarray, rates: tuple[int, int], row_fn) -> np.ndarray:

@@ -18,7 +18,7 @@ import numpy as np
 
 from . import __version__
 from .baselines import INTERPOLATIONS
-from .guide import UNSHIFTED_LIMIT, GuideOptions
+from .guide import OUTER_CHOICES, UNSHIFTED_LIMIT, GuideOptions
 from .options import FFT_SIZES, FRAME_FITS, FRAME_WINDOW, FRAMES, GUIDES, INITS, METHODS, PRECISIONS, SCHEDULES, SHEARS
 from .presets import DEFAULT_QUALITY, QUALITIES
 from .solvers import BACKENDS
@@ -127,6 +127,10 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
                    help="where the maps' disparity is at most PX px between inputs, the render takes the inputs' "
                         "plain blend where they agree better unshifted than warped (default %(default)s; 0: never; "
                         "README 'The unshifted hypothesis')")
+    g.add_argument("--outer-views", choices=OUTER_CHOICES, default="auto",
+                   help="the guide's render also mixes in the next input on each side where it sees the same "
+                        "surface and agrees; auto (default): unless the inputs predict each other worse with them "
+                        "(README 'The outer views')")
     g.add_argument("--lambda-max", type=_positive_float, help="first threshold level (default: the preset's)")
     g.add_argument("--lambda-min", type=_positive_float, default=0.02, help="last threshold level (default 0.02)")
     g.add_argument("--schedule", choices=list(SCHEDULES), default="linear")
@@ -303,7 +307,8 @@ def solver_settings(args) -> dict:
                 frame_fit=args.frame_fit, frame_window=args.frame_window, fft_size=args.fft_size, scales=args.scales,
                 luma_only=args.luma_only,
                 lenslet=args.lenslet, guide_options=GuideOptions(interpolation=args.render_interpolation,
-                                                                     unshifted=args.unshifted))
+                                                                     unshifted=args.unshifted,
+                                                                     outer=args.outer_views))
 
 
 def _frame_line(result, source: str) -> str:

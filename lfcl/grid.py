@@ -11,9 +11,9 @@ index grows (the HCI convention for both).
 
 ``order`` chooses rows-then-columns ("rows", the default, measured on HCI Tower 4-D: see the
 README), columns-then-rows ("columns"), or the mean of both ("mean", twice the time).
-A guided solve's render sampler (``GuideOptions.interpolation="auto"``) is chosen once for
-the grid, from its captured rows and columns together (:func:`grid_interpolation`), and
-every pass renders with it.
+A guided solve's render sampler and outer views (``GuideOptions.interpolation`` and
+``outer``, ``"auto"``) are chosen once for the grid, from its captured rows and columns
+together (:func:`grid_render`), and every pass renders with them.
 """
 
 from __future__ import annotations
@@ -22,18 +22,18 @@ import dataclasses
 import itertools
 import time
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, Union
 
 import numpy as np
 
 from .api import _disparity_maps, _parse_disparity, reconstruct_with_info
-from .baselines import choose_interpolation_for
+from .baselines import choose_render_for
 from .options import Options
 from .pipeline import to_float
 
 __all__ = ["reconstruct_grid", "reconstruct_grid_with_info", "GridReconstruction", "parse_rates",
-           "grid_interpolation", "grid_column", "ORDERS"]
+           "grid_render", "grid_column", "ORDERS"]
 
 ORDERS = ("rows", "columns", "mean")
 RateArg = Union[int, Sequence[int]]
@@ -68,6 +68,7 @@ class GridReconstruction:
     seconds: float
     passes: list = field(default_factory=list)  # the Reconstruction of every row / column pass
     interpolation: str | None = None  # the guided render's sampler, one for every pass (None: unguided)
+    outer: str | None = None  # the guided render's outer views, "on" or "off" for every pass (None: unguided)
 
     def positions(self) -> np.ndarray:
         """(rows, cols, 2) (row, column) of every output view in input-view units."""
@@ -114,15 +115,15 @@ def _pass_columns(grid: np.ndarray, rate: int, disparity, records: list, kw: dic
     return np.stack(out, axis=1)
 
 
-def grid_interpolation(lines: Iterable[tuple[np.ndarray, tuple[float, float]]], refine: bool = False) -> str:
-    """One render sampler for a whole grid, so that every pass renders alike: the
-    leave-one-out errors of its captured rows and columns summed
-    (:func:`lfcl.baselines.choose_interpolation_for`).  ``lines``: (views (n, H, W, C),
-    disparity range) of each captured row and each captured column (images transposed); their
-    maps are the ones their passes estimate.  A pass choosing alone sees one line: on HCI
-    Tower 4-D the column passes chose Keys cubic, the grid's sum Lanczos-3 (README "Full parallax")."""
-    return choose_interpolation_for((to_float(views), _disparity_maps(views, drange, None, refine))
-                                    for views, drange in lines if len(views) >= 3)
+def grid_render(lines: Iterable[tuple[np.ndarray, tuple[float, float]]], refine: bool = False) -> tuple[str, bool]:
+    """One render sampler and one outer-view choice for a whole grid, so that every pass
+    renders alike: the leave-one-out errors of its captured rows and columns summed
+    (:func:`lfcl.baselines.choose_render_for`).  ``lines``: (views (n, H, W, C), disparity
+    range) of each captured row and each captured column (images transposed); their maps are
+    the ones their passes estimate.  A pass choosing alone sees one line: on HCI Tower 4-D the
+    column passes chose Keys cubic, the grid's sum Lanczos-3 (README "Full parallax")."""
+    return choose_render_for((to_float(views), _disparity_maps(views, drange, None, refine))
+                             for views, drange in lines if len(views) >= 3)
 
 
 def mean_of_orders(rows_first: np.ndarray, columns_first: np.ndarray, inputs: np.ndarray,
@@ -178,14 +179,15 @@ def reconstruct_grid_with_info(
     dv = _parse_disparity(disparity_v) or (_estimate(grid_column(arr, c // 2)) if r > 1 else (0.0, 0.0))
     kw = dict(options, progress=progress)
     settings = Options(**{k: v for k, v in options.items() if k in OPTION_NAMES})  # less backend, device, ...
-    interpolation = None
-    if settings.guide != "none":  # a guided solve: every pass renders with the grid's one sampler
-        interpolation = settings.guide_options.interpolation
-        if interpolation == "auto":
+    if settings.guide != "none":  # a guided solve: every pass renders with the grid's one sampler and outer choice
+        guide = settings.guide_options
+        if "auto" in (guide.interpolation, guide.outer):
             rows = ((row, dh) for row in arr) if rx > 1 else ()
             columns = ((grid_column(arr, j), dv) for j in range(c)) if ry > 1 else ()
-            interpolation = grid_interpolation(itertools.chain(rows, columns), settings.guide_options.refine_maps)
-        kw["guide_options"] = replace(settings.guide_options, interpolation=interpolation)
+            interpolation, outer = grid_render(itertools.chain(rows, columns), guide.refine_maps)
+            guide = guide.with_render(interpolation, outer)
+        kw["guide_options"] = guide
+    chosen = (guide.interpolation, guide.outer) if settings.guide != "none" else (None, None)
     records: list = []
 
     def rows_first() -> np.ndarray:
@@ -204,4 +206,4 @@ def reconstruct_grid_with_info(
         out = mean_of_orders(rows_first(), columns_first(), arr, (ry, rx))
     if grey:
         out = out[..., 0]
-    return GridReconstruction(out, (ry, rx), dh, dv, order, time.perf_counter() - start, records, interpolation)
+    return GridReconstruction(out, (ry, rx), dh, dv, order, time.perf_counter() - start, records, *chosen)

@@ -38,11 +38,18 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .baselines import INTERPOLATIONS, choose_interpolation, spread_rows, warp_pair
+from .baselines import (
+    INTERPOLATIONS,
+    add_outer_views,
+    choose_interpolation,
+    choose_outer,
+    median_pair_difference,
+    warp_pair,
+)
 from .checks import check_number
 
 __all__ = ["GuideOptions", "DenseRender", "render_dense", "consistency_sigma", "noise_level",
-           "resolve_interpolation", "light_field_guide", "unshifted_weight"]
+           "resolve_render", "light_field_guide", "unshifted_weight", "OUTER_CHOICES"]
 
 
 # The unshifted hypothesis (GuideOptions.unshifted, README "The unshifted hypothesis"): its
@@ -54,6 +61,11 @@ __all__ = ["GuideOptions", "DenseRender", "render_dense", "consistency_sigma", "
 UNSHIFTED_LIMIT = 2.0
 UNSHIFTED_TEMPERATURE = 0.5
 UNSHIFTED_RADIUS = 2  # the costs are averaged over 2 r + 1 px along the row
+# the outer views' photometric spread (lfcl.baselines.mix_outer_views) in photo-consistency
+# scales: with the adaptive scale (4 x the median difference of two aligned inputs) this is
+# DIBR's OUTER_SPREAD, 8 x that median (README "The outer views")
+OUTER_SPREAD_SIGMAS = 2.0
+OUTER_CHOICES = ("auto", "on", "off")
 
 
 @dataclass(frozen=True)
@@ -81,15 +93,28 @@ class GuideOptions:
     # inputs, a pixel takes the inputs' linear blend as far as the two inputs agree better
     # unshifted than warped through the maps (0: never; README "The unshifted hypothesis")
     unshifted: float = UNSHIFTED_LIMIT
+    # the outer views: the render also mixes in the next input on each side where it sees the
+    # same surface and agrees (lfcl.baselines.add_outer_views): on | off | auto (on unless a
+    # leave-one-out on the inputs says they predict the inputs worse, once per light field;
+    # README "The outer views")
+    outer: str = "auto"
 
     def __post_init__(self):
         if self.interpolation not in ("auto",) + INTERPOLATIONS:
             raise ValueError(f"GuideOptions.interpolation must be auto or one of {', '.join(INTERPOLATIONS)}, "
                              f"got {self.interpolation!r}")
+        if self.outer not in OUTER_CHOICES:
+            raise ValueError(f"GuideOptions.outer must be one of {', '.join(OUTER_CHOICES)}, got {self.outer!r}")
         for name in ("sigma", "adaptive", "strength", "unshifted"):
             check_number(f"GuideOptions.{name}", getattr(self, name), minimum=0)
         for name in ("single", "edge", "keep", "keep_floor"):
             check_number(f"GuideOptions.{name}", getattr(self, name), minimum=0, maximum=1)
+
+    def with_render(self, interpolation: str, outer: bool) -> GuideOptions:
+        """These options with the ``"auto"`` sampler and outer-view choice replaced by the
+        ones given (chosen for a light field or a grid); fields already set stay."""
+        return replace(self, interpolation=interpolation if self.interpolation == "auto" else self.interpolation,
+                       outer=("on" if outer else "off") if self.outer == "auto" else self.outer)
 
 
 class DenseRender(NamedTuple):
@@ -117,22 +142,26 @@ def noise_level(floats: np.ndarray) -> float:
     return float(np.median(np.abs(d)) / 0.6745 / np.sqrt(6.0))
 
 
-def resolve_interpolation(options: GuideOptions, floats: np.ndarray, maps: np.ndarray) -> GuideOptions:
-    """``options`` with ``interpolation="auto"`` replaced by the sampler these views and maps
-    choose (:func:`lfcl.baselines.choose_interpolation`); unchanged otherwise.  Called once
-    for the whole light field, so that bands solved apart (and Dask workers) render alike."""
-    if options.interpolation != "auto":
-        return options
-    return replace(options, interpolation=choose_interpolation(floats, maps))
+def resolve_render(options: GuideOptions, floats: np.ndarray, maps: np.ndarray) -> GuideOptions:
+    """``options`` with an ``"auto"`` sampler replaced by the one these views and maps choose
+    (:func:`lfcl.baselines.choose_interpolation`), then an ``"auto"`` outer-view choice by
+    theirs with that sampler (:func:`lfcl.baselines.choose_outer`); unchanged otherwise.
+    Called once for the whole light field, so that bands solved apart (and Dask workers)
+    render alike."""
+    if options.interpolation == "auto":
+        options = replace(options, interpolation=choose_interpolation(floats, maps))
+    if options.outer == "auto":
+        options = replace(options, outer="on" if choose_outer(floats, maps, options.interpolation) else "off")
+    return options
 
 
 def light_field_guide(options: GuideOptions, floats: np.ndarray, maps: np.ndarray,
                       scale: float | np.ndarray = 1.0) -> tuple[GuideOptions, float]:
     """What every band of a light field's guided solve shares, from its views and maps (or a
-    sample of their rows): the options with the render's sampler resolved
-    (:func:`resolve_interpolation`) and the photo-consistency scale
+    sample of their rows): the options with the render's sampler and outer views resolved
+    (:func:`resolve_render`), and the photo-consistency scale
     (:func:`consistency_sigma`)."""
-    options = resolve_interpolation(options, floats, maps)
+    options = resolve_render(options, floats, maps)
     return options, consistency_sigma(floats, maps, options, scale)
 
 
@@ -149,18 +178,10 @@ def consistency_sigma(floats: np.ndarray, maps: np.ndarray, options: GuideOption
     (one figure for every band, so bands solved apart agree)."""
     if options.adaptive <= 0:
         return max(options.sigma, 1e-12)
-    options = resolve_interpolation(options, floats, maps)
-    n, h = floats.shape[:2]
-    rows = spread_rows(h, max_rows)
-    inv = _inverse_scale(scale, floats.shape[-1])
-    sub, sub_maps = floats[:, rows], maps[:, rows]
-    diffs = []
-    for i in range(n - 1):
-        pair = warp_pair(sub, sub_maps, i, 0.5, interpolation=options.interpolation)
-        _, mix, _ = pair.blend()
-        diffs.append((np.abs(pair.a - pair.b) * inv).mean(axis=-1)[mix])
-    values = np.concatenate(diffs) if diffs else np.zeros(0)
-    typical = float(np.median(values)) if values.size else 0.0
+    if options.interpolation == "auto":
+        options = replace(options, interpolation=choose_interpolation(floats, maps))
+    typical = median_pair_difference(floats, maps, options.interpolation, _inverse_scale(scale, floats.shape[-1]),
+                                     max_rows)
     return max(options.sigma, options.adaptive * typical, 1e-12)
 
 
@@ -201,15 +222,15 @@ def render_dense(floats: np.ndarray, maps: np.ndarray, dense_step: int, options:
     ``scale``: the data range, one per channel or for all (the channels' differences are
     measured relative to it, so HDR channels of any magnitude weigh alike); ``sigma``: the
     photo-consistency scale (default :func:`consistency_sigma` of these rows); an ``"auto"``
-    interpolation is chosen from these rows (the library resolves it once for the light field
-    first, :func:`resolve_interpolation`).  Returns a
+    interpolation or outer-view choice is made from these rows (the library resolves them once
+    for the light field first, :func:`resolve_render`).  Returns a
     :class:`DenseRender`: values float32 (the inputs on rows 0, D, 2D, ...), confidence float32.
     """
     n, h, w, c = floats.shape
     dense = (n - 1) * dense_step + 1
     values = np.empty((dense, h, w, c), np.float32)
     inverse_scale = _inverse_scale(scale, c)
-    options = resolve_interpolation(options, floats, maps)
+    options = resolve_render(options, floats, maps)
     if sigma is None:
         sigma = consistency_sigma(floats, maps, options, scale)
     differences = np.zeros((dense, h, w), np.float32)
@@ -226,6 +247,9 @@ def render_dense(floats: np.ndarray, maps: np.ndarray, dense_step: int, options:
         pair = warp_pair(floats, maps, i, t, interpolation=options.interpolation)
         image, mix, disparity = pair.blend()
         differences[r] = (np.abs(pair.a - pair.b) * inverse_scale).mean(axis=-1)
+        if options.outer == "on":
+            image = add_outer_views(floats, maps, i, t, image, mix, disparity, options.interpolation,
+                                    OUTER_SPREAD_SIGMAS * sigma, inverse_scale)
         if options.unshifted > 0:
             weight = unshifted_weight(differences[r], unshifted_costs[i], disparity, mix,
                                       UNSHIFTED_TEMPERATURE * sigma, options.unshifted)[..., None]

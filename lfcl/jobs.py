@@ -17,7 +17,7 @@ import shutil
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -250,9 +250,11 @@ def run_grid(files: Sequence[Sequence[Path]], out_dir: Path, names: Sequence[Seq
     memory = default_memory() if memory is None else memory
     ry, rx = rates
     settings = Options(**(options or {}))
-    if settings.guide != "none" and settings.guide_options.interpolation == "auto":  # one sampler for all passes
-        chosen = grid_sampler(files, window, rates, disparity, disparity_v, settings)
-        options = dict(options or {}, guide_options=replace(settings.guide_options, interpolation=chosen))
+    guide = settings.guide_options
+    if settings.guide != "none" and "auto" in (guide.interpolation, guide.outer):  # one render for all passes
+        interpolation, outer = grid_sampler(files, window, rates, disparity, disparity_v, settings)
+        guide = guide.with_render(interpolation, outer)
+        options = dict(options or {}, guide_options=guide)
     work = out_dir / WORK_DIR
     r = len(files)
     row_jobs, row_stores = [], []
@@ -319,12 +321,12 @@ def _sample_maps(sample: np.ndarray, drange: tuple[float, float], settings: Opti
 
 
 def grid_sampler(files: Sequence[Sequence[Path]], window, rates: tuple[int, int], disparity, disparity_v,
-                 settings: Options) -> str:
-    """The render sampler of a streamed grid, one for every pass (as
-    :func:`lfcl.grid.grid_interpolation` in memory): leave-one-out on the samples of every
+                 settings: Options) -> tuple[str, bool]:
+    """The render sampler and outer-view choice of a streamed grid, one for every pass (as
+    :func:`lfcl.grid.grid_render` in memory): leave-one-out on the samples of every
     captured row (when there is a horizontal rate) and every captured column (vertical),
     each range given or estimated from its sample as its pass does, errors summed."""
-    from .baselines import choose_interpolation_for
+    from .baselines import choose_render_for
     from .disparity import estimate_disparity
 
     ry, rx = rates
@@ -339,7 +341,7 @@ def grid_sampler(files: Sequence[Sequence[Path]], window, rates: tuple[int, int]
             floats, _, maps = _sample_maps(sample, _parse_disparity(given) or estimate_disparity(sample), settings)
             yield floats, maps
 
-    return choose_interpolation_for(lines())
+    return choose_render_for(lines())
 
 
 def _maps(floats: np.ndarray, search: int, settings: Options, norm) -> np.ndarray:

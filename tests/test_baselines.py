@@ -176,3 +176,50 @@ def test_cubic_needs_a_clear_margin_and_enough_fractional_pixels():
     total = SamplerEvidence({"cubic": 0.5, "lanczos3": 1.0}, 50, 100) + SamplerEvidence({"cubic": 0.0, "lanczos3": 0.0},
                                                                                         0, 100)
     assert (total.pixels, total.sampled, total.choice()) == (50, 200, "cubic")
+
+
+def _noisy_row(noise: float, map_error: float = 0.0, n: int = 6, rate: int = 2):
+    scene = make_scene(height=16, width=128, disparities=(0.0, 1.5), seed=4)
+    positions = np.arange((n - 1) * rate + 1) / rate
+    truth = scene.views(positions)
+    maps = np.stack([scene.disparity_map(p) for p in positions[::rate]]) + map_error
+    inputs = truth[::rate] + np.random.default_rng(1).normal(0, noise, truth[::rate].shape)
+    return truth, inputs, maps
+
+
+def _left_out_psnr(views, truth, rate=2):
+    return np.mean([psnr(views[k][:, 8:-8], truth[k][:, 8:-8], peak=1.0) for k in range(len(truth)) if k % rate])
+
+
+def test_outer_views_average_the_cameras_noise_and_the_inputs_say_so():
+    from lfcl.baselines import choose_outer
+
+    truth, inputs, maps = _noisy_row(noise=0.02)
+    two = _left_out_psnr(dibr(inputs, 2, maps, "lanczos3"), truth)
+    four = dibr(inputs, 2, maps, "lanczos3", outer=True)
+    # four views' noise averages down: about 1.3 dB here (2 dB in pure noise at t = 1/2)
+    assert _left_out_psnr(four, truth) > two + 1.0
+    assert choose_outer(inputs, maps, "lanczos3")
+    np.testing.assert_array_equal(dibr(inputs, 2, maps, "lanczos3", outer="auto"), four)
+
+
+def test_outer_views_stay_out_where_clean_views_meet_wrong_maps_and_the_inputs_say_so():
+    from lfcl.baselines import choose_outer
+
+    truth, inputs, maps = _noisy_row(noise=0.0, map_error=0.3)  # every map 0.3 px off, no noise
+    two = dibr(inputs, 2, maps, "lanczos3")
+    # the outer views' larger shifts carry the error further: they cost (about 2 dB here) ...
+    assert _left_out_psnr(dibr(inputs, 2, maps, "lanczos3", outer=True), truth) < _left_out_psnr(two, truth) - 1.0
+    # ... and the leave-one-out on the inputs sees it
+    assert not choose_outer(inputs, maps, "lanczos3")
+    np.testing.assert_array_equal(dibr(inputs, 2, maps, "lanczos3", outer="auto"), two)
+
+
+def test_fewer_than_four_inputs_cannot_tell_and_keep_the_outer_views():
+    from lfcl.baselines import outer_view_errors
+
+    _, inputs, maps = _noisy_row(noise=0.0, n=3)
+    evidence = outer_view_errors(inputs, maps)
+    assert evidence.pixels == 0 and evidence.choice("cubic")
+    with pytest.raises(ValueError, match="outer must be True, False or 'auto', got 'yes'"):
+        dibr(inputs, 2, maps, outer="yes")

@@ -132,6 +132,7 @@ def test_a_grid_renders_every_pass_with_one_sampler_from_all_its_rows_and_column
     result = reconstruct_grid_with_info(inputs, 2, **kw)
     assert result.interpolation == "lanczos3"  # the rows' gain outweighs the columns' (summed errors)
     assert {p.settings.guide_options.interpolation for p in result.passes} == {"lanczos3"}
+    assert result.outer in ("on", "off") and {p.settings.guide_options.outer for p in result.passes} == {result.outer}
     forced = reconstruct_grid(inputs, 2, guide_options=GuideOptions(interpolation="lanczos3"), **kw)
     np.testing.assert_array_equal(result.views, forced)
     assert reconstruct_grid_with_info(inputs, 2, guide="none", iterations=2, **kw).interpolation is None
@@ -149,10 +150,11 @@ def test_the_streamed_grid_renders_every_pass_with_the_grid_sampler(tmp_path):
         for j in range(3):
             files[i].append(tmp_path / f"in_{i}{j}.png")
             write_image(files[i][j], np.rint(inputs[i, j] * 255).astype(np.uint8))
-    assert grid_sampler(files, None, (2, 2), dh, dv, Options()) == "lanczos3"
+    assert grid_sampler(files, None, (2, 2), dh, dv, Options())[0] == "lanczos3"
     names = [[f"{i}{j}.png" for j in range(5)] for i in range(5)]
     job = run_grid(files, tmp_path / "out", names, (2, 2), disparity=dh, disparity_v=dv, backend="numpy",
                    options={"quality": "fast"})
     assert len(job.columns) == 5 and {p.settings.guide_options.interpolation for p in job.rows + job.columns} == \
         {"lanczos3"}
+    assert len({p.settings.guide_options.outer for p in job.rows + job.columns}) == 1
     assert (tmp_path / "out" / "22.png").is_file()

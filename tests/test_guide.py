@@ -1,6 +1,7 @@
 """Disparity guidance: the DIBR render of every dense row as start and soft data."""
 
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -28,7 +29,7 @@ def _left_out(views, truth, rate):
 def test_render_is_the_dibr_view_and_trusts_only_what_both_inputs_agree_on():
     scene, truth, maps = _scene()
     inputs = truth[::4]
-    values, conf, both = render_dense(inputs.astype(np.float64), maps, 4, GuideOptions(unshifted=0.0))
+    values, conf, both = render_dense(inputs.astype(np.float64), maps, 4, GuideOptions(unshifted=0.0, outer="off"))
     np.testing.assert_allclose(values, dibr(inputs.astype(np.float64), 4, maps, "auto"), atol=1e-6)
     assert values.shape == truth.shape and conf.shape == truth.shape[:3]
     assert np.all(conf[::4] == 1) and conf.min() >= 0 and conf.max() <= 1
@@ -41,6 +42,25 @@ def test_render_is_the_dibr_view_and_trusts_only_what_both_inputs_agree_on():
     assert looser[2].sum() > mid.sum()
     # both inputs see most of the background, not the holes and one-view pixels beside the disc
     assert both[::4].all() and 0.5 < both[2].mean() < 1 and np.all(conf[2][~both[2]] == 0)
+
+
+def test_the_render_mixes_in_the_outer_views_as_the_inputs_choose():
+    from lfcl.baselines import choose_outer
+    from lfcl.guide import resolve_render
+
+    rate, n = 2, 6
+    scene = make_scene(height=16, width=128, disparities=(0.0, 1.5), seed=4)
+    positions = np.arange((n - 1) * rate + 1) / rate
+    truth = scene.views(positions)
+    maps = np.stack([scene.disparity_map(p) for p in positions[::rate]])
+    inputs = truth[::rate] + np.random.default_rng(1).normal(0, 0.02, truth[::rate].shape)
+    options = GuideOptions(interpolation="lanczos3", unshifted=0.0)
+    assert choose_outer(inputs, maps, "lanczos3") and resolve_render(options, inputs, maps).outer == "on"
+    on, off = (render_dense(inputs, maps, rate, replace(options, outer=o)) for o in ("on", "off"))
+    assert _left_out(on.values, truth, rate) > _left_out(off.values, truth, rate) + 1.0
+    np.testing.assert_array_equal(render_dense(inputs, maps, rate, options).values, on.values)  # auto: resolved
+    # the confidence is the inner pair's agreement, whatever the outer views do
+    np.testing.assert_array_equal(on.confidence, off.confidence)
 
 
 def test_the_unshifted_weight_prefers_the_hypothesis_under_which_the_inputs_agree():
@@ -135,6 +155,7 @@ def test_the_render_keeps_at_least_the_floor_where_both_inputs_see_the_pixel():
     ("sigma", -1.0, "GuideOptions.sigma must be >= 0, got -1.0"),
     ("strength", "high", "GuideOptions.strength must be a finite number, got 'high'"),
     ("interpolation", "sinc", "GuideOptions.interpolation must be auto or one of cubic, lanczos3, got 'sinc'"),
+    ("outer", "yes", "GuideOptions.outer must be one of auto, on, off, got 'yes'"),
 ])
 def test_guide_options_out_of_range_are_refused_naming_the_field(field, value, message):
     with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):

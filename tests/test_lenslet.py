@@ -92,8 +92,9 @@ def test_shared_detail_lifts_dibr_and_the_reconstruction_only_where_views_share_
         np.testing.assert_array_equal(lens[::rate], inputs)
         gains[shared_noise] = (_left_out(detailed, truth, rate) - _left_out(render, truth, rate),
                                _left_out(lens, truth, rate) - _left_out(plain, truth, rate))
-    # measured: DIBR +1.8 / +0.6 dB, lfcl +1.1 / -0.3 dB (shared / independent noise)
-    assert gains[True][0] > 1.0 and gains[True][1] > 0.6, gains
+    # measured: DIBR +1.8 / +0.6 dB, lfcl +0.5 / -0.7 dB (shared / independent noise; +1.1 / -0.3
+    # before the render's outer views, which average the independent part of the noise first)
+    assert gains[True][0] > 1.0 and gains[True][1] > 0.3, gains
     assert gains[True][1] > gains[False][1] + 1.0, gains
 
 
