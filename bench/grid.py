@@ -1,6 +1,6 @@
 """Full parallax on HCI Tower 4-D: rows-then-columns against columns-then-rows and their mean,
 against bilinear blending and DIBR in the grid (inputs sampled with Keys cubic, and with
-Lanczos-3), from every 2nd view (5 x 5 -> 9 x 9) and
+Lanczos-3, each also with the outer views where a pass's inputs choose them), from every 2nd view (5 x 5 -> 9 x 9) and
 every 4th (3 x 3 -> 9 x 9).
 
 A central window of the views (``--window``, default 96 x 96 px) keeps a run within the hour
@@ -57,19 +57,19 @@ def score(out: np.ndarray, truth: np.ndarray, step: int) -> dict:
             **{f"psnr_{kind}": float(np.mean(values)) for kind, values in kinds.items()}}
 
 
-SAMPLERS: list[str] = []  # the render sampler of each lfcl grid run, in order (reported with its row)
+SAMPLERS: list[tuple[str, str]] = []  # the render sampler and outer views of each lfcl grid run, in order
 
 
 def lfcl_grid(inputs: np.ndarray, step: int, **kw) -> np.ndarray:
     result = reconstruct_grid_with_info(inputs, step, **kw)
-    SAMPLERS.append(str(result.interpolation))
+    SAMPLERS.append((str(result.interpolation), str(result.outer)))
     return result.views
 
 
 def report(results: list, s: dict, step: int, name: str, seconds: float) -> None:
     s.update(case=f"every {step}", method=name, seconds=round(seconds, 1))
     if name.startswith("lfcl") and SAMPLERS:
-        s.update(render_interpolation=SAMPLERS[-1])
+        s.update(render_interpolation=SAMPLERS[-1][0], render_outer=SAMPLERS[-1][1])
     results.append(s)
     print(f"  {name:34s} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB  {s['seconds']:7.1f} s  (views in input "
           f"rows {s['psnr_in_rows']:.2f}, in input columns {s['psnr_in_columns']:.2f}, "
@@ -118,7 +118,14 @@ def main(argv=None) -> int:
                 # the same render with Lanczos-3 sampling (stronger on clean scenes): lfcl meets the stronger
                 ("DIBR Lanczos-3 (rows, then columns)",
                  lambda inputs=inputs, step=step, search=search: dibr_grid(inputs, (step, step), search,
-                                                                           "lanczos3"))]
+                                                                           "lanczos3")),
+                # both again with the outer views where each pass's inputs choose them (lfcl's render has them)
+                ("DIBR outer (rows, then columns)",
+                 lambda inputs=inputs, step=step, search=search: dibr_grid(inputs, (step, step), search,
+                                                                           outer="auto")),
+                ("DIBR Lanczos-3 outer (rows, then columns)",
+                 lambda inputs=inputs, step=step, search=search: dibr_grid(inputs, (step, step), search,
+                                                                           "lanczos3", "auto"))]
         orders = [order for order in args.orders.split(",") if order]
         for order in orders:
             if order == "mean" and {"rows", "columns"} <= set(orders):

@@ -247,13 +247,13 @@ def render_dense(floats: np.ndarray, maps: np.ndarray, dense_step: int, options:
         pair = warp_pair(floats, maps, i, t, interpolation=options.interpolation)
         image, mix, disparity = pair.blend()
         differences[r] = (np.abs(pair.a - pair.b) * inverse_scale).mean(axis=-1)
-        if options.outer == "on":
-            image = add_outer_views(floats, maps, i, t, image, mix, disparity, options.interpolation,
-                                    OUTER_SPREAD_SIGMAS * sigma, inverse_scale)
         if options.unshifted > 0:
             weight = unshifted_weight(differences[r], unshifted_costs[i], disparity, mix,
                                       UNSHIFTED_TEMPERATURE * sigma, options.unshifted)[..., None]
             image = (1 - weight) * image + weight * ((1 - t) * floats[i] + t * floats[i + 1])
+        if options.outer == "on":  # after the unshifted hypothesis: they join the two-view hypothesis it chose
+            image = add_outer_views(floats, maps, i, t, image, mix, disparity, options.interpolation,
+                                    OUTER_SPREAD_SIGMAS * sigma, inverse_scale)
         values[r] = image
         kind[r] = np.where(mix, 2, np.where(pair.va | pair.vb, 1, 0))
         beyond[r] = pair.beyond_frame()
