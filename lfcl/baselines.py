@@ -374,39 +374,44 @@ class OuterEvidence:
                              {k: self.four[k] + other.four[k] for k in INTERPOLATIONS}, self.pixels + other.pixels)
 
     def choice(self, interpolation: str) -> bool:
-        """Mix the outer views in unless they predict the inputs worse with this sampler;
-        also where the inputs cannot tell (fewer than 4): on the shared cases of 3 inputs
-        they rendered the left-out views 0.02-0.19 dB better (README "The outer views")."""
+        """Mix the outer views in unless they predict the inputs worse with this sampler
+        (README "The outer views"); also where the inputs cannot tell (fewer than 3)."""
         return self.pixels == 0 or self.four[interpolation] <= self.two[interpolation]
 
 
 def outer_view_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> OuterEvidence:
-    """Leave-one-out on these inputs: each inner input i rendered from i - 1 and i + 1, and
-    again with i - 2 and i + 2 mixed in (:func:`mix_outer_views`, their spread OUTER_SPREAD x
-    :func:`median_pair_difference`), for each of INTERPOLATIONS, on up to ``max_rows`` image
-    rows spread over the image; inputs with no outer neighbour are skipped (fewer than 4
-    inputs: no evidence).  Evidence from several light fields adds up (``+``)."""
+    """Leave-one-out on these inputs, for each of INTERPOLATIONS, on up to ``max_rows`` image
+    rows spread over the image: each inner input i rendered from i - 1 and i + 1, and again
+    with i - 2 and i + 2 mixed in (:func:`mix_outer_views`, their spread OUTER_SPREAD x
+    :func:`median_pair_difference`), inputs with no outer neighbour skipped; with 3 inputs,
+    which leave no inner input an outer neighbour, each end input rendered from its neighbour
+    alone and with the far end mixed in.  Fewer than 3 inputs: no evidence.  Evidence from
+    several light fields adds up (``+``)."""
     floats = np.asarray(floats, dtype=np.float64)
     disparities = np.asarray(disparities, dtype=np.float64)
     n, h = floats.shape[:2]
     evidence = OuterEvidence(dict.fromkeys(INTERPOLATIONS, 0.0), dict.fromkeys(INTERPOLATIONS, 0.0), 0)
-    if n < 4:
+    if n < 3:
         return evidence
     rows = spread_rows(h, max_rows)
     sub, sub_maps = floats[:, rows], disparities[:, rows]
     spreads = {k: OUTER_SPREAD * median_pair_difference(sub, sub_maps, k) for k in INTERPOLATIONS}
+    # (the input left out, the inner inputs that render it, the outer ones mixed in)
+    tests = ([(0, (1,), (2,)), (2, (1,), (0,))] if n == 3 else
+             [(i, (i - 1, i + 1), (i - 2, i + 2)) for i in range(1, n - 1) if i - 2 >= 0 or i + 2 < n])
     pixels = 0
-    for i in range(1, n - 1):
-        if i - 2 < 0 and i + 2 >= n:
-            continue
+    for target, inner, outer in tests:
         for k in INTERPOLATIONS:
-            a, da, va = warp_view(sub, sub_maps, i - 1, i, interpolation=k)
-            b, db, vb = warp_view(sub, sub_maps, i + 1, i, interpolation=k)
-            image, both, disparity = WarpedPair(a, b, va, vb, da, db, 0.5).blend()
-            four = mix_outer_views(sub, sub_maps, i, (i - 1, i + 1), (i - 2, i + 2), image, both, disparity, k,
-                                   spreads[k])
-            evidence.two[k] += float(((image - sub[i]) ** 2)[both].sum())
-            evidence.four[k] += float(((four - sub[i]) ** 2)[both].sum())
+            warped = [warp_view(sub, sub_maps, j, target, interpolation=k) for j in inner]
+            if len(warped) == 2:
+                (a, da, va), (b, db, vb) = warped
+                image, both, disparity = WarpedPair(a, b, va, vb, da, db, 0.5).blend()
+            else:
+                image, disparity, both = warped[0]
+                disparity = np.where(both, disparity, 0.0)
+            mixed = mix_outer_views(sub, sub_maps, target, inner, outer, image, both, disparity, k, spreads[k])
+            evidence.two[k] += float(((image - sub[target]) ** 2)[both].sum())
+            evidence.four[k] += float(((mixed - sub[target]) ** 2)[both].sum())
         pixels += int(both.sum())
     evidence.pixels = pixels
     return evidence

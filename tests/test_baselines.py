@@ -215,11 +215,14 @@ def test_outer_views_stay_out_where_clean_views_meet_wrong_maps_and_the_inputs_s
     np.testing.assert_array_equal(dibr(inputs, 2, maps, "lanczos3", outer="auto"), two)
 
 
-def test_fewer_than_four_inputs_cannot_tell_and_keep_the_outer_views():
-    from lfcl.baselines import outer_view_errors
+def test_three_inputs_are_asked_from_their_ends_and_two_cannot_tell():
+    from lfcl.baselines import choose_outer, outer_view_errors
 
-    _, inputs, maps = _noisy_row(noise=0.0, n=3)
-    evidence = outer_view_errors(inputs, maps)
+    _, noisy, maps = _noisy_row(noise=0.02, n=3)
+    assert choose_outer(noisy, maps, "lanczos3")
+    _, clean, wrong = _noisy_row(noise=0.0, map_error=0.3, n=3)
+    assert not choose_outer(clean, wrong, "lanczos3")
+    evidence = outer_view_errors(clean[:2], wrong[:2])  # no outer view to take
     assert evidence.pixels == 0 and evidence.choice("cubic")
     with pytest.raises(ValueError, match="outer must be True, False or 'auto', got 'yes'"):
-        dibr(inputs, 2, maps, outer="yes")
+        dibr(clean, 2, wrong, outer="yes")
