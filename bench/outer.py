@@ -3,10 +3,10 @@
 DIBR renders a view between inputs i and i + 1 from those two; with the outer views it also
 mixes in inputs i - 1 and i + 2 where they see the same surface and agree with the two-view
 render (:func:`lfcl.baselines.mix_outer_views`; their photometric spread OUTER_SPREAD x the
-median difference of two aligned inputs). ``auto`` takes them unless a leave-one-out on the
+median difference of two aligned inputs). ``auto`` takes them where a leave-one-out on the
 inputs (each inner input rendered from its neighbours, with and without the next ones; with
 3 inputs each end one from its neighbour, with and without the far end:
-:func:`lfcl.baselines.outer_view_errors`) says they predict the inputs worse. This bench
+:func:`lfcl.baselines.outer_view_errors`) says they predict the inputs better. This bench
 renders every case with DIBR (the sampler ``auto`` picks) two-view, with the outer views
 at three spreads, and as ``auto`` chooses, and scores the left-out views, no solve: the 13 central bands of
 ``bench/tradeoff.py`` (on which OUTER_SPREAD was chosen), and as a held-out check two

@@ -374,9 +374,10 @@ class OuterEvidence:
                              {k: self.four[k] + other.four[k] for k in INTERPOLATIONS}, self.pixels + other.pixels)
 
     def choice(self, interpolation: str) -> bool:
-        """Mix the outer views in unless they predict the inputs worse with this sampler
-        (README "The outer views"); also where the inputs cannot tell (fewer than 3)."""
-        return self.pixels == 0 or self.four[interpolation] <= self.two[interpolation]
+        """Mix the outer views in where they predict the inputs better with this sampler
+        (README "The outer views"); not on a tie (a scene that does not move: every view
+        alike) nor without evidence (fewer than 3 inputs, which have no outer views)."""
+        return self.pixels > 0 and self.four[interpolation] < self.two[interpolation]
 
 
 def outer_view_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> OuterEvidence:

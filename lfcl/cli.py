@@ -129,7 +129,7 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
                         "README 'The unshifted hypothesis')")
     g.add_argument("--outer-views", choices=OUTER_CHOICES, default="auto",
                    help="the guide's render also mixes in the next input on each side where it sees the same "
-                        "surface and agrees; auto (default): unless the inputs predict each other worse with them "
+                        "surface and agrees; auto (default): where the inputs predict each other better with them "
                         "(README 'The outer views')")
     g.add_argument("--lambda-max", type=_positive_float, help="first threshold level (default: the preset's)")
     g.add_argument("--lambda-min", type=_positive_float, default=0.02, help="last threshold level (default 0.02)")

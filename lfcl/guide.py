@@ -94,8 +94,8 @@ class GuideOptions:
     # unshifted than warped through the maps (0: never; README "The unshifted hypothesis")
     unshifted: float = UNSHIFTED_LIMIT
     # the outer views: the render also mixes in the next input on each side where it sees the
-    # same surface and agrees (lfcl.baselines.add_outer_views): on | off | auto (on unless a
-    # leave-one-out on the inputs says they predict the inputs worse, once per light field;
+    # same surface and agrees (lfcl.baselines.add_outer_views): on | off | auto (on where a
+    # leave-one-out on the inputs says they predict the inputs better, once per light field;
     # README "The outer views")
     outer: str = "auto"
 

@@ -223,6 +223,6 @@ def test_three_inputs_are_asked_from_their_ends_and_two_cannot_tell():
     _, clean, wrong = _noisy_row(noise=0.0, map_error=0.3, n=3)
     assert not choose_outer(clean, wrong, "lanczos3")
     evidence = outer_view_errors(clean[:2], wrong[:2])  # no outer view to take
-    assert evidence.pixels == 0 and evidence.choice("cubic")
+    assert evidence.pixels == 0 and not evidence.choice("cubic")
     with pytest.raises(ValueError, match="outer must be True, False or 'auto', got 'yes'"):
         dibr(clean, 2, wrong, outer="yes")
