@@ -304,6 +304,7 @@ CUBIC_MARGIN = 0.01
 # (median_pair_difference): 4 (the guide's consistency scale) to 16 rendered the left-out
 # views of the shared cases alike within 0.08 dB, 8 best on most (README "The outer views")
 OUTER_SPREAD = 8.0
+TIE = 1e-6  # relative: leave-one-out errors this close are a tie (rounding), which keeps the two-view render
 
 
 @dataclass
@@ -375,9 +376,10 @@ class OuterEvidence:
 
     def choice(self, interpolation: str) -> bool:
         """Mix the outer views in where they predict the inputs better with this sampler
-        (README "The outer views"); not on a tie (a scene that does not move: every view
-        alike) nor without evidence (fewer than 3 inputs, which have no outer views)."""
-        return self.pixels > 0 and self.four[interpolation] < self.two[interpolation]
+        (README "The outer views"), by more than rounding (TIE); not on a tie (a scene that
+        does not move: every view alike, so the two errors differ in the 12th digit) nor
+        without evidence (fewer than 3 inputs, which have no outer views)."""
+        return self.pixels > 0 and self.four[interpolation] < (1 - TIE) * self.two[interpolation]
 
 
 def outer_view_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> OuterEvidence:

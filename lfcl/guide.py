@@ -19,6 +19,9 @@ Where the maps' disparity is small, each pixel of the render also weighs the inp
 unshifted (their plain blend) against the warped ones, by which hypothesis makes the two
 inputs agree (:func:`unshifted_weight`, ``GuideOptions.unshifted``): wrong maps on little
 texture and detail that does not move with the scene (a lenslet camera's) then cost less.
+Where the inputs' leave-one-out says it pays, the render also mixes in the next input on each
+side where it sees the same surface and agrees (``GuideOptions.outer``,
+:func:`lfcl.baselines.add_outer_views`), which averages the cameras' noise over four views.
 
 So the sparse prior repairs holes, occlusion edges and depth errors, where the render is
 not photo-consistent, and leaves what the render got right.  The output views mix the two

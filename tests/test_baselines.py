@@ -222,6 +222,8 @@ def test_three_inputs_are_asked_from_their_ends_and_two_cannot_tell():
     assert choose_outer(noisy, maps, "lanczos3")
     _, clean, wrong = _noisy_row(noise=0.0, map_error=0.3, n=3)
     assert not choose_outer(clean, wrong, "lanczos3")
+    still = np.repeat(clean[:1], 3, axis=0)  # a scene that does not move: every view alike, a tie
+    assert not choose_outer(still, np.zeros(still.shape[:3]) + 0.01, "lanczos3")
     evidence = outer_view_errors(clean[:2], wrong[:2])  # no outer view to take
     assert evidence.pixels == 0 and not evidence.choice("cubic")
     with pytest.raises(ValueError, match="outer must be True, False or 'auto', got 'yes'"):
