@@ -225,8 +225,8 @@ def warp_pair(floats: np.ndarray, disparities: np.ndarray, i: int, t: float, clo
     return WarpedPair(a, b, va, vb, da, db, t)
 
 
-def mix_outer_views(floats: np.ndarray, disparities: np.ndarray, position: float, inner: tuple[int, int],
-                    outer: tuple[int, int], image: np.ndarray, both: np.ndarray, disparity: np.ndarray,
+def mix_outer_views(floats: np.ndarray, disparities: np.ndarray, position: float, inner: tuple[int, ...],
+                    outer: tuple[int, ...], image: np.ndarray, both: np.ndarray, disparity: np.ndarray,
                     interpolation: str, spread: float, inverse_scale: np.ndarray | float = 1.0) -> np.ndarray:
     """The two-view render ``image`` at ``position`` from the ``inner`` inputs (``both``, its
     ``disparity``: :meth:`WarpedPair.blend`) with the ``outer`` inputs mixed in where they see
