@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 from quality import score  # noqa: E402
-from unshifted import cases  # noqa: E402
+from unshifted import evaluate_bands  # noqa: E402
 
 import lfcl.baselines as baselines  # noqa: E402
 from lfcl.baselines import choose_interpolation, dibr, outer_view_errors  # noqa: E402
@@ -68,13 +68,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "out" / "outer.json")
     args = ap.parse_args(argv)
-    from tradeoff import DATA
-
-    if not (DATA / "hci_tower_4d").is_dir():
-        print(f"{DATA} not found: this bench needs ../shared/data", file=sys.stderr)
-        return 2
     t0 = time.perf_counter()
-    results = [evaluate(*c) for c in cases()]
+    results = evaluate_bands(evaluate)
+    if results is None:
+        return 2
     summary = {}
     for part in ("central", "bands", "tower4d", "all"):
         rs = [r for r in results if part in ("all", r["part"])]

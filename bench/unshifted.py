@@ -47,6 +47,15 @@ def cases():
         yield "tower4d", f"{label} x{rate}", truth, maps, rate
 
 
+def evaluate_bands(evaluate) -> list[dict] | None:
+    """``evaluate(part, label, truth, maps, rate)`` on every case of :func:`cases`, or None
+    (and a message) where ../shared/data is missing."""
+    if not (DATA / "hci_tower_4d").is_dir():
+        print(f"{DATA} not found: this bench needs ../shared/data", file=sys.stderr)
+        return None
+    return [evaluate(*c) for c in cases()]
+
+
 def evaluate(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: int) -> dict:
     inputs = truth[::rate]
     interpolation, renders = guide_renders(inputs, rate, maps, LIMITS)
@@ -64,11 +73,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "out" / "unshifted.json")
     args = ap.parse_args(argv)
-    if not (DATA / "hci_tower_4d").is_dir():
-        print(f"{DATA} not found: this bench needs ../shared/data", file=sys.stderr)
-        return 2
     t0 = time.perf_counter()
-    results = [evaluate(*c) for c in cases()]
+    results = evaluate_bands(evaluate)
+    if results is None:
+        return 2
     summary = []
     for limit in LIMITS[1:]:
         gains = np.array([r[f"limit {limit:g}"] - r["limit 0"] for r in results])
