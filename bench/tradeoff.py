@@ -253,14 +253,17 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
         out.append({"case": case, "point": f"DIBR unshifted ({kind} disparity)",
                     "seconds": round(time.perf_counter() - t0, 3), **s, "device": "host"})
         print(f"  {'DIBR unshifted (' + kind + ')':<26} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB", flush=True)
-        if scene in LENSLET_SCENES:  # the same render with the detail neighbouring views share put back
+        # the same render (two-view, and with the outer views) with the detail neighbouring views share put back
+        for outer, label in ((False, "DIBR lenslet"), ("auto", "DIBR outer lenslet")):
+            if scene not in LENSLET_SCENES:
+                break
             t0 = time.perf_counter()
-            render = dibr(inputs.astype(np.float32), rate, m)  # unrounded: rounding twice costs 0.1-0.2 dB
+            render = dibr(inputs.astype(np.float32), rate, m, outer=outer)  # unrounded: rounding twice costs 0.1-0.2 dB
             views = add_shared_detail_to_views(render, inputs, rate, truth.dtype)
             s = score(views, truth, rate)
-            out.append({"case": case, "point": f"DIBR lenslet ({kind} disparity)",
+            out.append({"case": case, "point": f"{label} ({kind} disparity)",
                         "seconds": round(time.perf_counter() - t0, 3), **s, "device": "host"})
-            print(f"  {'DIBR lenslet (' + kind + ')':<26} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB", flush=True)
+            print(f"  {label + ' (' + kind + ')':<26} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB", flush=True)
     lfcl.reconstruct(inputs, rate, disparity=disparity, backend=backend, iterations=1)  # warm caches
     epi = None
     for name in names:
@@ -320,6 +323,7 @@ def summary_table(rows_out: list[dict]) -> list[str]:
             "DIBR unshifted (ground truth disparity)": "DIBR unshifted GT"}
     if any(r["point"].startswith("DIBR lenslet") for r in rows_out):
         base["DIBR lenslet (estimated disparity)"] = "DIBR lenslet"
+        base["DIBR outer lenslet (estimated disparity)"] = "DIBR outer lenslet"
     base_cols = list(base)
     preset_cols = list(dict.fromkeys(r["point"] for r in rows_out if r["device"] != "host"))
     # the strongest baseline a user has with the same (estimated) maps: blending or any DIBR;

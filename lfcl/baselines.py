@@ -371,8 +371,8 @@ class OuterEvidence:
     pixels: int
 
     def __add__(self, other: OuterEvidence) -> OuterEvidence:
-        return OuterEvidence({k: self.two[k] + other.two[k] for k in INTERPOLATIONS},
-                             {k: self.four[k] + other.four[k] for k in INTERPOLATIONS}, self.pixels + other.pixels)
+        return OuterEvidence({k: self.two[k] + other.two[k] for k in self.two},
+                             {k: self.four[k] + other.four[k] for k in self.four}, self.pixels + other.pixels)
 
     def choice(self, interpolation: str) -> bool:
         """Mix the outer views in where they predict the inputs better with this sampler
@@ -382,8 +382,9 @@ class OuterEvidence:
         return self.pixels > 0 and self.four[interpolation] < (1 - TIE) * self.two[interpolation]
 
 
-def outer_view_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> OuterEvidence:
-    """Leave-one-out on these inputs, for each of INTERPOLATIONS, on up to ``max_rows`` image
+def outer_view_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64,
+                      interpolations: tuple[str, ...] = INTERPOLATIONS) -> OuterEvidence:
+    """Leave-one-out on these inputs, for each of ``interpolations``, on up to ``max_rows`` image
     rows spread over the image: each inner input i rendered from i - 1 and i + 1, and again
     with i - 2 and i + 2 mixed in (:func:`mix_outer_views`, their spread OUTER_SPREAD x
     :func:`median_pair_difference`), inputs with no outer neighbour skipped; with 3 inputs,
@@ -393,18 +394,18 @@ def outer_view_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int
     floats = np.asarray(floats, dtype=np.float64)
     disparities = np.asarray(disparities, dtype=np.float64)
     n, h = floats.shape[:2]
-    evidence = OuterEvidence(dict.fromkeys(INTERPOLATIONS, 0.0), dict.fromkeys(INTERPOLATIONS, 0.0), 0)
+    evidence = OuterEvidence(dict.fromkeys(interpolations, 0.0), dict.fromkeys(interpolations, 0.0), 0)
     if n < 3:
         return evidence
     rows = spread_rows(h, max_rows)
     sub, sub_maps = floats[:, rows], disparities[:, rows]
-    spreads = {k: OUTER_SPREAD * median_pair_difference(sub, sub_maps, k) for k in INTERPOLATIONS}
+    spreads = {k: OUTER_SPREAD * median_pair_difference(sub, sub_maps, k) for k in interpolations}
     # (the input left out, the inner inputs that render it, the outer ones mixed in)
     tests = ([(0, (1,), (2,)), (2, (1,), (0,))] if n == 3 else
              [(i, (i - 1, i + 1), (i - 2, i + 2)) for i in range(1, n - 1) if i - 2 >= 0 or i + 2 < n])
     pixels = 0
     for target, inner, outer in tests:
-        for k in INTERPOLATIONS:
+        for k in interpolations:
             warped = [warp_view(sub, sub_maps, j, target, interpolation=k) for j in inner]
             if len(warped) == 2:
                 (a, da, va), (b, db, vb) = warped
@@ -443,8 +444,8 @@ def choose_interpolation(floats: np.ndarray, disparities: np.ndarray, max_rows: 
 
 def choose_outer(floats: np.ndarray, disparities: np.ndarray, interpolation: str, max_rows: int = 64) -> bool:
     """Whether the render mixes in the outer views for this light field and sampler, from its
-    inputs alone (:func:`outer_view_errors`, :meth:`OuterEvidence.choice`)."""
-    return outer_view_errors(floats, disparities, max_rows).choice(interpolation)
+    inputs alone (:func:`outer_view_errors` with that sampler only, :meth:`OuterEvidence.choice`)."""
+    return outer_view_errors(floats, disparities, max_rows, (interpolation,)).choice(interpolation)
 
 
 def dibr(views: np.ndarray, rate: int, disparities: np.ndarray, interpolation: str = "cubic",
