@@ -63,7 +63,8 @@ ALL_CASES = ("synthetic:2,synthetic:4,lytro_2067_row05:2,lytro_2067_row05:4,hci_
              "hci_tower_row4:4,stanford_amethyst_row00:8,hci_tower_4d_column4:2,hci_tower_4d_column4:4")
 # a grid's column as a row case: (grid folder, column); its central 32 "rows" are image columns
 COLUMN_CASES = {"hci_tower_4d_column4": ("hci_tower_4d", 4)}
-LENSLET_SCENES = {"lytro_2067_row05"}  # decoded from a lenslet camera: the "lenslet" points and baseline run here
+LENSLET_SCENES = {"lytro_2067_row05"}  # decoded from a lenslet camera: the "lenslet" points and baselines run here
+LENSLET_BASELINES = ((False, "DIBR lenslet"), ("auto", "DIBR outer lenslet"))  # (dibr's outer, label)
 PRESET_POINTS = ["today balanced", "fast", "balanced", "best", "balanced GT maps"]
 
 # the guided solve (lfcl.guide): DIBR render as start and soft data, Lanczos-6 shears; the
@@ -254,9 +255,7 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
                     "seconds": round(time.perf_counter() - t0, 3), **s, "device": "host"})
         print(f"  {'DIBR unshifted (' + kind + ')':<26} {s['psnr_mean']:6.2f} / {s['psnr_min']:6.2f} dB", flush=True)
         # the same render (two-view, and with the outer views) with the detail neighbouring views share put back
-        for outer, label in ((False, "DIBR lenslet"), ("auto", "DIBR outer lenslet")):
-            if scene not in LENSLET_SCENES:
-                break
+        for outer, label in LENSLET_BASELINES if scene in LENSLET_SCENES else ():
             t0 = time.perf_counter()
             render = dibr(inputs.astype(np.float32), rate, m, outer=outer)  # unrounded: rounding twice costs 0.1-0.2 dB
             views = add_shared_detail_to_views(render, inputs, rate, truth.dtype)

@@ -179,6 +179,7 @@ def reconstruct_grid_with_info(
     dv = _parse_disparity(disparity_v) or (_estimate(grid_column(arr, c // 2)) if r > 1 else (0.0, 0.0))
     kw = dict(options, progress=progress)
     settings = Options(**{k: v for k, v in options.items() if k in OPTION_NAMES})  # less backend, device, ...
+    chosen: tuple[str | None, str | None] = (None, None)  # the grid's sampler and outer views (None: unguided)
     if settings.guide != "none":  # a guided solve: every pass renders with the grid's one sampler and outer choice
         guide = settings.guide_options
         if "auto" in (guide.interpolation, guide.outer):
@@ -187,7 +188,7 @@ def reconstruct_grid_with_info(
             interpolation, outer = grid_render(itertools.chain(rows, columns), guide.refine_maps)
             guide = guide.with_render(interpolation, outer)
         kw["guide_options"] = guide
-    chosen = (guide.interpolation, guide.outer) if settings.guide != "none" else (None, None)
+        chosen = (guide.interpolation, guide.outer)
     records: list = []
 
     def rows_first() -> np.ndarray:

@@ -151,11 +151,9 @@ def resolve_render(options: GuideOptions, floats: np.ndarray, maps: np.ndarray) 
     theirs with that sampler (:func:`lfcl.baselines.choose_outer`); unchanged otherwise.
     Called once for the whole light field, so that bands solved apart (and Dask workers)
     render alike."""
-    if options.interpolation == "auto":
-        options = replace(options, interpolation=choose_interpolation(floats, maps))
-    if options.outer == "auto":
-        options = replace(options, outer="on" if choose_outer(floats, maps, options.interpolation) else "off")
-    return options
+    interpolation = choose_interpolation(floats, maps) if options.interpolation == "auto" else options.interpolation
+    outer = options.outer == "auto" and choose_outer(floats, maps, interpolation)
+    return options.with_render(interpolation, outer)
 
 
 def light_field_guide(options: GuideOptions, floats: np.ndarray, maps: np.ndarray,
