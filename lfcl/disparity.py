@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["estimate_disparity", "match_disparity", "disparity_maps", "propagate_disparity"]
+__all__ = ["estimate_disparity", "match_disparity", "disparity_maps", "propagate_disparity", "MATCHERS"]
 
 
 def _box(x: np.ndarray, radius: int) -> np.ndarray:
@@ -153,22 +153,84 @@ def refine_disparity(a: np.ndarray, b: np.ndarray, d: np.ndarray, radius: int = 
     return d
 
 
-def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radius: int = 4,
-                   refine: bool = False) -> np.ndarray:
-    """Per-view, per-pixel disparity (n, H, W) in px between consecutive views, for DIBR.
+MATCHERS = ("two-sided", "pair")
 
-    Each view is matched with its right neighbour (the last with its left one, sign
-    flipped), left-right checked, optionally (``refine``) refined to sub-pixel accuracy where
-    trusted (:func:`refine_disparity`, at most 0.5 px); unconfident pixels are filled along
-    the row from the background side.  A block matcher: edges are fattened by about
-    ``radius`` px.
-    """
-    gray = _gray(views)
-    n, h, w = gray.shape
-    if n < 2:
-        raise ValueError("need at least 2 views to estimate disparity")
-    search = int(max_disparity) if max_disparity else int(min(48, max(4, w // 8)))
-    maps = np.empty((n, h, w), dtype=np.float64)
+
+def _shift_costs(a: np.ndarray, b: np.ndarray, step: int, shifts: np.ndarray, radius: int) -> np.ndarray:
+    """costs[k] = box sum of |b(x - step d_k) - a(x)|: view a against a neighbour b that is
+    ``step`` views away (negative: to its left), edge-replicated, (len(shifts), H, W)."""
+    h, w = a.shape
+    pad = abs(step) * int(np.abs(shifts).max()) + 1
+    padded = np.pad(b, ((0, 0), (pad, pad)), mode="edge")
+    costs = np.empty((len(shifts), h, w), dtype=np.float32)
+    for k, d in enumerate(shifts):
+        s = step * int(d)
+        costs[k] = _box(np.abs(padded[:, pad - s : pad - s + w] - a), radius)
+    return costs
+
+
+def _two_sided_costs(gray: np.ndarray, i: int, shifts: np.ndarray, radius: int) -> np.ndarray:
+    """View i's cost volume against both neighbours: where the two sides' best shifts agree
+    within 1 px, their sum (two baselines average the noise and rule out a repeated texture's
+    false match on one side); elsewhere the side whose best cost is lower, doubled (the other
+    side's view of the pixel is occluded or leaves its image). An end view has one side."""
+    n = len(gray)
+    sides = [_shift_costs(gray[i], gray[j], j - i, shifts, radius) for j in (i - 1, i + 1) if 0 <= j < n]
+    if len(sides) == 1:
+        return sides[0]
+    left, right = sides
+    agree = np.abs(left.argmin(axis=0) - right.argmin(axis=0)) <= 1
+    lower = left.min(axis=0) <= right.min(axis=0)
+    total = left + right
+    right[:, lower] = left[:, lower]
+    right *= 2
+    total[:, ~agree] = right[:, ~agree]
+    return total
+
+
+def _subpixel_minimum(costs: np.ndarray, shifts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The best shift per pixel, refined by a parabola through its two neighbours' costs, and
+    whether the best is inside the searched range (not at a bound)."""
+    best = np.argmin(costs, axis=0)
+    inner = np.clip(best, 1, len(shifts) - 2)
+    c0 = np.take_along_axis(costs, (inner - 1)[None], 0)[0]
+    c1 = np.take_along_axis(costs, inner[None], 0)[0]
+    c2 = np.take_along_axis(costs, (inner + 1)[None], 0)[0]
+    denom = c0 - 2 * c1 + c2
+    offset = np.where(denom > 1e-12, 0.5 * (c0 - c2) / np.maximum(denom, 1e-12), 0.0)
+    return shifts[inner] + np.clip(offset, -0.5, 0.5), (best > 0) & (best < len(shifts) - 1)
+
+
+def _textured(a: np.ndarray, radius: int, search: int) -> np.ndarray:
+    """Pixels worth matching: mean |dI/dx| over the window above 1 % of the grey range and
+    the 25th percentile (dark, noisy backgrounds match consistently but wrongly), away from
+    the image's ends by the search and the window."""
+    grad = _box(np.abs(np.diff(a, axis=1, append=a[:, -1:])), radius)
+    texture = grad > max(np.percentile(grad, 25), 0.01 * (2 * radius + 1) ** 2)
+    margin = search + radius + 1
+    texture[:, :margin] = False
+    texture[:, a.shape[1] - margin :] = False
+    return texture
+
+
+def _maps_consistent(maps: np.ndarray, tol: float = 1.0) -> np.ndarray:
+    """Each view's map against its right neighbour's (the last view's against its left one's)
+    where its disparity lands there: the check of a match both views agree on."""
+    n, _, w = maps.shape
+    x = np.arange(w)[None, :]
+    ok = np.empty(maps.shape, dtype=bool)
+    for i in range(n):
+        j = i + 1 if i + 1 < n else i - 1
+        target = np.clip(np.rint(x - (j - i) * maps[i]).astype(int), 0, w - 1)
+        ok[i] = np.abs(maps[i] - np.take_along_axis(maps[j], target, axis=1)) < tol
+    return ok
+
+
+def _pair_maps(gray: np.ndarray, search: int, radius: int, refine: bool) -> np.ndarray:
+    """The matcher before 2026-12-22: each view against its right neighbour only (the last
+    against its left one, sign flipped), left-right checked by matching back."""
+    n = len(gray)
+    maps = np.empty(gray.shape, dtype=np.float64)
     for i in range(n):
         j, sign = (i + 1, 1.0) if i + 1 < n else (i - 1, -1.0)
         d, ok = match_disparity(gray[i], gray[j], search, radius)
@@ -179,6 +241,52 @@ def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radiu
             d = np.where(ok, np.clip(refined, d - 0.5, d + 0.5), d)  # only where the match is trusted
         maps[i] = sign * _fill_rows(d, ok)
     return maps
+
+
+def _two_sided_maps(gray: np.ndarray, search: int, radius: int, refine: bool) -> np.ndarray:
+    n = len(gray)
+    shifts = np.arange(-search, search + 1)
+    raw = np.empty(gray.shape, dtype=np.float64)
+    ok = np.empty(gray.shape, dtype=bool)
+    for i in range(n):
+        raw[i], interior = _subpixel_minimum(_two_sided_costs(gray, i, shifts, radius), shifts)
+        ok[i] = interior & _textured(gray[i], radius, search)
+    ok &= _maps_consistent(raw)
+    maps = np.empty_like(raw)
+    for i in range(n):
+        d = raw[i]
+        if refine:  # a(x) ~ b(x - d) with b the right neighbour; the last view's left one, sign flipped
+            j, sign = (i + 1, 1.0) if i + 1 < n else (i - 1, -1.0)
+            refined = sign * refine_disparity(gray[i], gray[j], sign * d, radius)
+            d = np.where(ok[i], np.clip(refined, d - 0.5, d + 0.5), d)
+        maps[i] = _fill_rows(d, ok[i])
+    return maps
+
+
+def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radius: int = 4,
+                   refine: bool = False, matcher: str = "two-sided") -> np.ndarray:
+    """Per-view, per-pixel disparity (n, H, W) in px between consecutive views, for DIBR.
+
+    ``matcher="two-sided"`` (the default): each view is matched against both neighbours at
+    once (:func:`_two_sided_costs`), the maps are checked against each other (a view's
+    disparity must land on a pixel of its neighbour with the same disparity, within 1 px).
+    Against the one-sided ``"pair"`` matcher (each view against its right neighbour, checked
+    by matching back; lfcl's maps before 2026-12-22, kept to reproduce earlier figures) it
+    lifts DIBR by up to 2.3 dB where a scene's texture repeats within the search range
+    (HCI Tower at rate 4; README "The disparity maps", ``python bench/maps.py``).
+    Optionally (``refine``) refined to sub-pixel accuracy where trusted
+    (:func:`refine_disparity`, at most 0.5 px); unconfident pixels are filled along the row
+    from the background side.  A block matcher: edges are fattened by about ``radius`` px.
+    """
+    if matcher not in MATCHERS:
+        raise ValueError(f"matcher must be one of {', '.join(MATCHERS)}, got {matcher!r}")
+    gray = _gray(views)
+    n, h, w = gray.shape
+    if n < 2:
+        raise ValueError("need at least 2 views to estimate disparity")
+    search = int(max_disparity) if max_disparity else int(min(48, max(4, w // 8)))
+    build = _two_sided_maps if matcher == "two-sided" else _pair_maps
+    return build(gray, search, radius, refine)
 
 
 def propagate_disparity(center: np.ndarray, center_index: int, n: int) -> np.ndarray:
