@@ -1,7 +1,8 @@
 """Full parallax on HCI Tower 4-D: rows-then-columns against columns-then-rows and their mean,
 against bilinear blending and DIBR in the grid (inputs sampled with Keys cubic, and with
-Lanczos-3, each also with the outer views where a pass's inputs choose them), from every 2nd view (5 x 5 -> 9 x 9) and
-every 4th (3 x 3 -> 9 x 9).
+Lanczos-3, each also with the outer views where a pass's inputs choose them; each through
+lfcl's maps and through the pair matcher's, lfcl's maps before 2026-12-22), from every 2nd
+view (5 x 5 -> 9 x 9) and every 4th (3 x 3 -> 9 x 9).
 
 A central window of the views (``--window``, default 96 x 96 px) keeps a run within the hour
 on 2 cores; every method sees the same window.  ``--context N`` gives every method N px more
@@ -78,6 +79,11 @@ def report(results: list, s: dict, step: int, name: str, seconds: float) -> None
     (ROOT / "bench" / "out" / "grid.json").write_text(json.dumps(results, indent=1))
 
 
+# (label, sampler, outer views) of the grid's DIBR baselines
+DIBR_VARIANTS = (("DIBR", "cubic", False), ("DIBR Lanczos-3", "lanczos3", False),
+                 ("DIBR outer", "cubic", "auto"), ("DIBR Lanczos-3 outer", "lanczos3", "auto"))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--window", type=int, default=96)
@@ -112,20 +118,15 @@ def main(argv=None) -> int:
         search = int(np.ceil(max(map(abs, rng)))) + 2
         print(f"every {step}: {inputs.shape[0]}x{inputs.shape[1]} -> 9x9, disparity {rng[0]:+.1f}..{rng[1]:+.1f}",
               flush=True)
-        rows = [("bilinear blending", lambda inputs=inputs, step=step: blend_grid(inputs, (step, step))),
-                ("DIBR (rows, then columns)",
-                 lambda inputs=inputs, step=step, search=search: dibr_grid(inputs, (step, step), search)),
-                # the same render with Lanczos-3 sampling (stronger on clean scenes): lfcl meets the stronger
-                ("DIBR Lanczos-3 (rows, then columns)",
-                 lambda inputs=inputs, step=step, search=search: dibr_grid(inputs, (step, step), search,
-                                                                           "lanczos3")),
-                # both again with the outer views where each pass's inputs choose them (lfcl's render has them)
-                ("DIBR outer (rows, then columns)",
-                 lambda inputs=inputs, step=step, search=search: dibr_grid(inputs, (step, step), search,
-                                                                           outer="auto")),
-                ("DIBR Lanczos-3 outer (rows, then columns)",
-                 lambda inputs=inputs, step=step, search=search: dibr_grid(inputs, (step, step), search,
-                                                                           "lanczos3", "auto"))]
+        rows = [("bilinear blending", lambda inputs=inputs, step=step: blend_grid(inputs, (step, step)))]
+        # DIBR with Keys cubic sampling (the floor) and Lanczos-3 (stronger on clean scenes), both
+        # again with the outer views where each pass's inputs choose them (lfcl's render has them),
+        # through lfcl's maps and the pair matcher's (lfcl's maps before 2026-12-22): lfcl meets the strongest
+        for matcher, maps_label in (("two-sided", ""), ("pair", ", pair-matched maps")):
+            for label, sampler, outer in DIBR_VARIANTS:
+                rows.append((f"{label} (rows, then columns{maps_label})",
+                             lambda inputs=inputs, step=step, search=search, sampler=sampler, outer=outer,
+                             matcher=matcher: dibr_grid(inputs, (step, step), search, sampler, outer, matcher)))
         orders = [order for order in args.orders.split(",") if order]
         for order in orders:
             if order == "mean" and {"rows", "columns"} <= set(orders):

@@ -64,24 +64,24 @@ def evaluate(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: i
     return case
 
 
-def tower4d_cases():
+def tower4d_cases(matcher: str = "two-sided"):
     grid = read_grid(DATA / "hci_tower_4d").loaded()
     y0 = grid.shape[2] // 2 - ROWS // 2
     for kind, count in (("row", grid.shape[0]), ("column", grid.shape[1])):
         for i in range(count):
             line = grid[i] if kind == "row" else grid_column(grid, i)
             for rate in (2, 4):
-                truth, _, maps = band_case(line, rate, ROWS, y0)
+                truth, _, maps = band_case(line, rate, ROWS, y0, matcher=matcher)
                 yield f"tower 4-D {kind} {i}", truth, maps, rate
 
 
-def band_cases():
+def band_cases(matcher: str = "two-sided"):
     for name, rates in ROW_SCENES.items():
         full = read_folder(DATA / name).views
         for frac in (0.25, 0.75):
             y0 = int(full.shape[1] * frac) - ROWS // 2
             for rate in rates:
-                truth, _, maps = band_case(full, rate, ROWS, y0, hci_disparity_range(DATA / name))
+                truth, _, maps = band_case(full, rate, ROWS, y0, hci_disparity_range(DATA / name), matcher)
                 yield f"{name} rows {y0}:{y0 + ROWS}", truth, maps, rate
 
 

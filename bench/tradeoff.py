@@ -65,6 +65,9 @@ ALL_CASES = ("synthetic:2,synthetic:4,lytro_2067_row05:2,lytro_2067_row05:4,hci_
 COLUMN_CASES = {"hci_tower_4d_column4": ("hci_tower_4d", 4)}
 LENSLET_SCENES = {"lytro_2067_row05"}  # decoded from a lenslet camera: the "lenslet" points and baselines run here
 LENSLET_BASELINES = ((False, "DIBR lenslet"), ("auto", "DIBR outer lenslet"))  # (dibr's outer, label)
+# the bench's per-pixel maps: lfcl's default matcher, and the one-sided matcher before
+# 2026-12-22 (lfcl.disparity.MATCHERS), both given to every DIBR so the strongest keeps either
+MAP_KINDS = {"estimated": "two-sided", "pair-matched": "pair"}
 PRESET_POINTS = ["today balanced", "fast", "balanced", "best", "balanced GT maps"]
 
 # the guided solve (lfcl.guide): DIBR render as start and soft data, Lanczos-6 shears; the
@@ -149,43 +152,53 @@ POINTS = {
 }
 
 
-def band_case(full: np.ndarray, rate: int, rows: int, y0: int, cfg_range=None):
+def band_case(full: np.ndarray, rate: int, rows: int, y0: int, cfg_range=None, matcher: str = "two-sided"):
     """Rows y0 .. y0 + rows of a row of views ``full``, every ``rate``-th one an input: truth,
     disparity range (px between inputs: the scene's own ``cfg_range`` per view, scaled, or
-    estimated from the inputs) and the inputs' per-pixel maps as lfcl estimates them."""
+    estimated from the inputs) and the inputs' per-pixel maps as lfcl estimates them (with
+    ``matcher``, :func:`lfcl.disparity.disparity_maps`)."""
     n_in = (len(full) - 1) // rate + 1
     used = full[: (n_in - 1) * rate + 1]
     truth = used[:, y0 : y0 + rows]
     disparity = (cfg_range[0] * rate, cfg_range[1] * rate) if cfg_range else estimate_disparity(used[::rate])
-    # per-pixel maps from a taller band (the matcher's windows need context), then cropped
+    return truth, disparity, band_maps(used[::rate], rows, y0, disparity, matcher)
+
+
+def band_maps(inputs: np.ndarray, rows: int, y0: int, disparity, matcher: str = "two-sided") -> np.ndarray:
+    """The inputs' maps of rows y0 .. y0 + rows, estimated on a taller band (the matcher's
+    windows need context), then cropped."""
     pad = 24
-    a, b = max(0, y0 - pad), min(full.shape[1], y0 + rows + pad)
+    a, b = max(0, y0 - pad), min(inputs.shape[1], y0 + rows + pad)
     search = int(np.ceil(max(abs(disparity[0]), abs(disparity[1])))) + 2
-    maps = disparity_maps(used[::rate, a:b], max_disparity=search)[:, y0 - a : y0 - a + rows]
-    return truth, disparity, maps
+    return disparity_maps(inputs[:, a:b], max_disparity=search, matcher=matcher)[:, y0 - a : y0 - a + rows]
 
 
 def load_case(name: str, rate: int, rows: int):
     """A band of ``rows`` image rows: truth (all views), disparity range (px between inputs),
-    and DIBR disparity maps of the inputs: {"estimated": ..., "ground truth": ...} where known."""
+    and DIBR disparity maps of the inputs: {"estimated": ..., "pair-matched": ..., "ground
+    truth": ...} ("estimated": lfcl's default, two-sided matcher; "pair-matched": its
+    one-sided matcher before 2026-12-22, so that no baseline loses what the old maps gave it;
+    the truth where known)."""
     if name == "synthetic":
         scene = make_scene(height=rows, width=256, disparities=(0.0, 1.0, 2.0), seed=3)
         truth = (np.clip(scene.views(np.arange(4 * rate + 1) / rate), 0, 1) * 255).round().astype(np.uint8)
-        return truth, (0.0, 2.0), {"estimated": disparity_maps(truth[::rate], max_disparity=6)}
+        return truth, (0.0, 2.0), {kind: disparity_maps(truth[::rate], max_disparity=6, matcher=matcher)
+                                   for kind, matcher in MAP_KINDS.items()}
     if name in COLUMN_CASES:
         grid_name, column = COLUMN_CASES[name]
         full = grid_column(read_grid(DATA / grid_name).loaded(), column)
-        y0 = full.shape[1] // 2 - rows // 2
-        truth, disparity, estimated = band_case(full, rate, rows, y0, hci_disparity_range(DATA / grid_name))
-        return truth, disparity, {"estimated": estimated}
-    folder = read_folder(DATA / name)
-    full = folder.views
+        cfg_range = hci_disparity_range(DATA / grid_name)
+    else:
+        folder = read_folder(DATA / name)
+        full = folder.views
+        cfg_range = hci_disparity_range(DATA / name)
     n_in = (len(full) - 1) // rate + 1
     y0 = full.shape[1] // 2 - rows // 2
-    truth, disparity, estimated = band_case(full, rate, rows, y0, hci_disparity_range(DATA / name))
-    maps = {"estimated": estimated}
+    truth, disparity, estimated = band_case(full, rate, rows, y0, cfg_range)
+    maps = {"estimated": estimated,
+            "pair-matched": band_maps(full[: (n_in - 1) * rate + 1 : rate], rows, y0, disparity, "pair")}
     gt_file = DATA / name / "gt_disp_lowres_Cam040.pfm"
-    if gt_file.exists():
+    if name not in COLUMN_CASES and gt_file.exists():
         gt = read_image(gt_file)
         gt = gt[:, :, 0]  # read_image returns a PFM's top row first (the file stores the bottom row first)
         centre = [f.name for f in folder.files].index("input_Cam040.png")
@@ -319,16 +332,21 @@ def summary_table(rows_out: list[dict]) -> list[str]:
             "DIBR outer (ground truth disparity)": "DIBR outer GT",
             "DIBR Lanczos-3 outer (ground truth disparity)": "DIBR L3 outer GT",
             "DIBR unshifted (estimated disparity)": "DIBR unshifted est.",
-            "DIBR unshifted (ground truth disparity)": "DIBR unshifted GT"}
+            "DIBR unshifted (ground truth disparity)": "DIBR unshifted GT",
+            "DIBR (pair-matched disparity)": "DIBR pair", "DIBR Lanczos-3 (pair-matched disparity)": "DIBR L3 pair",
+            "DIBR outer (pair-matched disparity)": "DIBR outer pair",
+            "DIBR Lanczos-3 outer (pair-matched disparity)": "DIBR L3 outer pair"}
     if any(r["point"].startswith("DIBR lenslet") for r in rows_out):
         base["DIBR lenslet (estimated disparity)"] = "DIBR lenslet"
         base["DIBR outer lenslet (estimated disparity)"] = "DIBR outer lenslet"
     base_cols = list(base)
     preset_cols = list(dict.fromkeys(r["point"] for r in rows_out if r["device"] != "host"))
-    # the strongest baseline a user has with the same (estimated) maps: blending or any DIBR;
-    # and lfcl's own render alone (DIBR with the unshifted hypothesis), which the solve starts from
-    strongest = ("linear blending", "DIBR (estimated disparity)", "DIBR Lanczos-3 (estimated disparity)",
-                 "DIBR outer (estimated disparity)", "DIBR Lanczos-3 outer (estimated disparity)")
+    # the strongest baseline a user has with estimated maps: blending or any DIBR, through
+    # lfcl's maps or the pair matcher's (the maps before 2026-12-22); and lfcl's own render
+    # alone (DIBR with the unshifted hypothesis), which the solve starts from
+    strongest = ("linear blending",) + tuple(f"{label} ({kind} disparity)" for kind in MAP_KINDS
+                                             for label in ("DIBR", "DIBR Lanczos-3", "DIBR outer",
+                                                           "DIBR Lanczos-3 outer"))
     render_alone = "DIBR unshifted (estimated disparity)"
     head = (["case"] + list(base.values()) + [f"{p} (dB, s)" for p in preset_cols] + ["best/fast time"]
             + [f"{p} - strongest" for p in ("fast", "balanced", "best") if p in preset_cols]

@@ -29,31 +29,33 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from quality import score  # noqa: E402
 from sampler import ROWS, band_cases, tower4d_cases  # noqa: E402
-from tradeoff import ALL_CASES, DATA, guide_renders, load_case  # noqa: E402
+from tradeoff import ALL_CASES, DATA, MAP_KINDS, guide_renders, load_case  # noqa: E402
 
 from lfcl.guide import UNSHIFTED_LIMIT  # noqa: E402
 
 LIMITS = (0.0, 1.5, 2.0, 2.5, 3.0, 99.0)  # 0: plain DIBR; UNSHIFTED_LIMIT is one of them
 
 
-def cases():
+def cases(matcher: str = "two-sided"):
+    """Every band (part, label, truth, the inputs' maps by ``matcher``, rate)."""
+    kind = next(k for k, m in MAP_KINDS.items() if m == matcher)
     for case in ALL_CASES.split(","):
         scene, rate = case.split(":")
         truth, _, maps = load_case(scene, int(rate), ROWS)
-        yield "central", case, truth, maps["estimated"], int(rate)
-    for label, truth, maps, rate in band_cases():
+        yield "central", case, truth, maps[kind], int(rate)
+    for label, truth, maps, rate in band_cases(matcher):
         yield "bands", f"{label} x{rate}", truth, maps, rate
-    for label, truth, maps, rate in tower4d_cases():
+    for label, truth, maps, rate in tower4d_cases(matcher):
         yield "tower4d", f"{label} x{rate}", truth, maps, rate
 
 
-def evaluate_bands(evaluate) -> list[dict] | None:
+def evaluate_bands(evaluate, matcher: str = "two-sided") -> list[dict] | None:
     """``evaluate(part, label, truth, maps, rate)`` on every case of :func:`cases`, or None
     (and a message) where ../shared/data is missing."""
     if not (DATA / "hci_tower_4d").is_dir():
         print(f"{DATA} not found: this bench needs ../shared/data", file=sys.stderr)
         return None
-    return [evaluate(*c) for c in cases()]
+    return [evaluate(*c) for c in cases(matcher)]
 
 
 def evaluate(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: int) -> dict:

@@ -498,12 +498,14 @@ def blend_grid(views: np.ndarray, rates: tuple[int, int]) -> np.ndarray:
 
 
 def dibr_grid(views: np.ndarray, rates: tuple[int, int], max_disparity: int | None = None,
-              interpolation: str = "cubic", outer: bool | str = False) -> np.ndarray:
+              interpolation: str = "cubic", outer: bool | str = False, matcher: str = "two-sided") -> np.ndarray:
     """DIBR rows then columns, each pass with lfcl's per-view disparity maps estimated on it
-    (``interpolation`` and ``outer`` as for :func:`dibr`, ``"auto"`` chosen by each pass)."""
+    (``matcher`` as for :func:`lfcl.disparity.disparity_maps`; ``interpolation`` and ``outer``
+    as for :func:`dibr`, ``"auto"`` chosen by each pass)."""
     from .disparity import disparity_maps
 
     def row_fn(row: np.ndarray, rate: int) -> np.ndarray:
-        return dibr(row, rate, disparity_maps(row, max_disparity=max_disparity), interpolation, outer)
+        maps = disparity_maps(row, max_disparity=max_disparity, matcher=matcher)
+        return dibr(row, rate, maps, interpolation, outer)
 
     return _grid_passes(np.asarray(views), rates, row_fn)

@@ -1,0 +1,89 @@
+"""The per-view disparity maps' matcher (``matcher`` of :func:`lfcl.disparity.disparity_maps`) per band.
+
+lfcl estimates the maps its render and the DIBR baselines use. The two-sided matcher (the
+default since 2026-12-22) matches each view against both neighbours at once and checks the
+maps against each other; the pair matcher (before) matched each view against its right
+neighbour and checked by matching back. This bench renders every band through the maps of
+each: DIBR (the strongest of Keys cubic and Lanczos-3, two-view and with the outer views as
+``auto`` chooses) and lfcl's render alone (the guide's, no solve), and scores the left-out
+views: the 13 central bands of ``bench/tradeoff.py`` and, held out (the matcher was chosen on
+the central bands and Tower's rows), two off-centre bands of each shared row scene and every
+row and column of HCI Tower 4-D (``bench/sampler.py``'s cases).
+
+    python bench/maps.py                          # -> bench/out/maps.json (about 10 min here)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+from quality import score  # noqa: E402
+from tradeoff import guide_render  # noqa: E402
+from unshifted import evaluate_bands  # noqa: E402
+
+from lfcl.baselines import dibr  # noqa: E402
+from lfcl.disparity import MATCHERS  # noqa: E402
+
+
+def renders(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: int) -> dict:
+    inputs = truth[::rate]
+    best = max(score(dibr(inputs, rate, maps, sampler, outer=outer), truth, rate)["psnr_mean"]
+               for sampler in ("cubic", "lanczos3") for outer in (False, "auto"))
+    return {"part": part, "case": label, "rate": rate, "dibr": best,
+            "render": score(guide_render(inputs, rate, maps), truth, rate)["psnr_mean"]}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=ROOT / "bench" / "out" / "maps.json")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    by_matcher = {}
+    for matcher in MATCHERS:
+        results = evaluate_bands(renders, matcher)
+        if results is None:
+            return 2
+        by_matcher[matcher] = results
+    cases = []
+    for two, pair in zip(by_matcher["two-sided"], by_matcher["pair"]):
+        case = {"part": two["part"], "case": two["case"], "rate": two["rate"]}
+        for what in ("dibr", "render"):
+            case[f"{what} two-sided"], case[f"{what} pair"] = two[what], pair[what]
+        cases.append(case)
+        print(f"{case['part']:<8} {case['case']:<42} DIBR {case['dibr pair']:6.2f} -> {case['dibr two-sided']:6.2f}"
+              f" dB ({case['dibr two-sided'] - case['dibr pair']:+.2f}) | render {case['render pair']:6.2f} ->"
+              f" {case['render two-sided']:6.2f} ({case['render two-sided'] - case['render pair']:+.2f})", flush=True)
+    summary = {}
+    for part in ("central", "bands", "tower4d", "all"):
+        rs = [c for c in cases if part in ("all", c["part"])]
+        summary[part] = {"cases": len(rs)}
+        for what in ("dibr", "render"):
+            gain = np.array([c[f"{what} two-sided"] - c[f"{what} pair"] for c in rs])
+            worst = rs[int(gain.argmin())]["case"]
+            summary[part][what] = {"mean_gain_db": float(gain.mean()), "worst_db": float(gain.min()),
+                                   "worst_case": worst, "best_db": float(gain.max()),
+                                   "below_minus_0.05": int((gain < -0.05).sum()),
+                                   "above_0.05": int((gain > 0.05).sum())}
+            s = summary[part][what]
+            print(f"{part:<8} {len(rs)} cases, {what:<6}: mean {s['mean_gain_db']:+.3f} dB, worst {s['worst_db']:+.2f}"
+                  f" ({worst}), best {s['best_db']:+.2f}; {s['below_minus_0.05']} below -0.05, "
+                  f"{s['above_0.05']} above +0.05")
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps({"cases": cases, "summary": summary,
+                                    "seconds": round(time.perf_counter() - t0, 1)}, indent=1))
+    print(f"{len(cases)} cases in {time.perf_counter() - t0:.0f} s -> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
