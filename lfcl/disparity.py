@@ -154,6 +154,11 @@ def refine_disparity(a: np.ndarray, b: np.ndarray, d: np.ndarray, radius: int = 
 
 
 MATCHERS = ("two-sided", "pair")
+# the two-sided matcher trusts a match only within 1 px of the median of the raw map over a
+# (2 r + 1)^2 window: a few confident outliers (0.1 % of Amethyst x8's middle view) otherwise
+# become the "background" the row fill spreads (4 % of its maps beyond the pair matcher's 1st
+# percentile) and widen the band frames' range (README "The disparity maps")
+OUTLIER_RADIUS = 4
 
 
 def _shift_costs(a: np.ndarray, b: np.ndarray, step: int, shifts: np.ndarray, radius: int) -> np.ndarray:
@@ -226,6 +231,20 @@ def _maps_consistent(maps: np.ndarray, tol: float = 1.0) -> np.ndarray:
     return ok
 
 
+def _median_window(x: np.ndarray, radius: int, chunk: int = 32) -> np.ndarray:
+    """The median of x (H, W) over (2r+1)^2 windows, edge-replicated; ``chunk`` rows at a
+    time, so the stack of shifted copies stays at (2r+1)^2 x chunk x W."""
+    h, w = x.shape
+    k = 2 * radius + 1
+    padded = np.pad(x, radius, mode="edge")
+    out = np.empty_like(x)
+    for y0 in range(0, h, chunk):
+        y1 = min(h, y0 + chunk)
+        stack = np.stack([padded[y0 + dy : y1 + dy, dx : dx + w] for dy in range(k) for dx in range(k)])
+        out[y0:y1] = np.partition(stack, k * k // 2, axis=0)[k * k // 2]  # the median of an odd count
+    return out
+
+
 def _pair_maps(gray: np.ndarray, search: int, radius: int, refine: bool) -> np.ndarray:
     """The matcher before 2026-12-22: each view against its right neighbour only (the last
     against its left one, sign flipped), left-right checked by matching back."""
@@ -252,6 +271,8 @@ def _two_sided_maps(gray: np.ndarray, search: int, radius: int, refine: bool) ->
         raw[i], interior = _subpixel_minimum(_two_sided_costs(gray, i, shifts, radius), shifts)
         ok[i] = interior & _textured(gray[i], radius, search)
     ok &= _maps_consistent(raw)
+    for i in range(n):  # an isolated match that the row fill would spread as "background"
+        ok[i] &= np.abs(raw[i] - _median_window(raw[i], OUTLIER_RADIUS)) < 1.0
     maps = np.empty_like(raw)
     for i in range(n):
         d = raw[i]
@@ -269,7 +290,8 @@ def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radiu
 
     ``matcher="two-sided"`` (the default): each view is matched against both neighbours at
     once (:func:`_two_sided_costs`), the maps are checked against each other (a view's
-    disparity must land on a pixel of its neighbour with the same disparity, within 1 px).
+    disparity must land on a pixel of its neighbour with the same disparity, within 1 px)
+    and against their local median (``OUTLIER_RADIUS``).
     Against the one-sided ``"pair"`` matcher (each view against its right neighbour, checked
     by matching back; lfcl's maps before 2026-12-22, kept to reproduce earlier figures) it
     lifts DIBR by up to 2.3 dB where a scene's texture repeats within the search range

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lfcl.baselines import dibr
-from lfcl.disparity import MATCHERS, disparity_maps
+from lfcl.disparity import MATCHERS, _median_window, disparity_maps
 from lfcl.metrics import psnr
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -106,3 +106,35 @@ def test_tower_at_rate_4_renders_better_through_the_two_sided_maps():
         out = dibr(truth[::4], 4, maps)
         scores[matcher] = np.mean([psnr(out[k], truth[k]) for k in range(len(truth)) if k % 4])
     assert scores["two-sided"] > scores["pair"] + 1.0
+
+
+def test_the_median_window_is_a_median():
+    x = np.random.default_rng(5).random((37, 23))
+    got = _median_window(x, 2, chunk=8)
+    padded = np.pad(x, 2, mode="edge")
+    want = np.array([[np.median(padded[y : y + 5, c : c + 5]) for c in range(23)] for y in range(37)])
+    np.testing.assert_array_equal(got, want)
+
+
+@pytest.mark.skipif(not (SHARED / "stanford_amethyst_row00").is_dir(), reason="needs ../shared/data")
+def test_isolated_matches_do_not_widen_amethyst_at_rate_8():
+    """Stanford Amethyst at rate 8 (3 inputs 8 views apart): a few confident outliers in the
+    middle view's two-sided map, spread by the row fill, pushed its 1st percentile from
+    -7.0 to -9.8 px (a larger frame for the band) and cost DIBR 0.37 dB against the pair
+    matcher; the median check keeps -7.9 px and 35.81 dB against 34.22 (measured)."""
+    from lfcl.disparity import estimate_disparity
+    from lfcl.io import read_folder
+
+    full = read_folder(SHARED / "stanford_amethyst_row00").loaded()
+    y0 = full.shape[1] // 2 - 16
+    inputs, truth = full[:17:8], full[:17, y0 : y0 + 32]
+    low, high = estimate_disparity(inputs)
+    search = int(np.ceil(max(abs(low), abs(high)))) + 2
+    maps = {m: disparity_maps(inputs[:, y0 - 24 : y0 + 56], max_disparity=search, matcher=m)[:, 24:56]
+            for m in MATCHERS}
+    assert np.percentile(maps["two-sided"], 1) > np.percentile(maps["pair"], 1) - 1.5
+    scores = {}
+    for matcher, m in maps.items():
+        out = dibr(truth[::8], 8, m, "lanczos3")
+        scores[matcher] = np.mean([psnr(out[k], truth[k]) for k in range(len(truth)) if k % 8])
+    assert scores["two-sided"] > scores["pair"] + 0.5
