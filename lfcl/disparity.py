@@ -7,6 +7,10 @@ a few neighbouring pairs that pass a left-right consistency check and agree with
 apart (2 d), whose low and high percentiles, widened by a margin, give the
 range.  The frame only needs the range to be covered, so erring wide costs a little speed,
 erring narrow costs quality.
+
+The per-pixel maps of the guide and of DIBR (:func:`disparity_maps`) match each view against
+both neighbours at once (README "The disparity maps"); the one-sided pair matcher before
+2026-12-22 stays available to reproduce earlier figures.
 """
 
 from __future__ import annotations
@@ -35,34 +39,12 @@ def _gray(views: np.ndarray) -> np.ndarray:
 def match_disparity(a: np.ndarray, b: np.ndarray, search: int, radius: int = 4):
     """Per-pixel sub-pixel disparity from view a to the next view b and a confidence mask.
 
-    a(x) ~ b(x - d).  Returns (disparity, confident), both (H, W).
+    a(x) ~ b(x - d).  Returns (disparity, confident), both (H, W): confident where the pixel
+    is textured (:func:`_textured`) and its best shift is not at the search bound.
     """
-    h, w = a.shape
     shifts = np.arange(-search, search + 1)
-    costs = np.empty((len(shifts), h, w), dtype=np.float32)
-    pad = np.pad(b, ((0, 0), (search + 1, search + 1)), mode="edge")
-    for k, d in enumerate(shifts):
-        # b(x - d): index x - d of b = index x - d + search + 1 of pad
-        shifted = pad[:, search + 1 - d : search + 1 - d + w]
-        costs[k] = _box(np.abs(shifted - a), radius)
-    best = np.argmin(costs, axis=0)
-    inner = np.clip(best, 1, len(shifts) - 2)
-    c0 = np.take_along_axis(costs, (inner - 1)[None], 0)[0]
-    c1 = np.take_along_axis(costs, inner[None], 0)[0]
-    c2 = np.take_along_axis(costs, (inner + 1)[None], 0)[0]
-    denom = c0 - 2 * c1 + c2
-    offset = np.where(denom > 1e-12, 0.5 * (c0 - c2) / np.maximum(denom, 1e-12), 0.0)
-    disparity = shifts[inner] + np.clip(offset, -0.5, 0.5)
-    # confidence: textured along x, a distinct minimum, not at the search bound
-    grad = _box(np.abs(np.diff(a, axis=1, append=a[:, -1:])), radius)
-    # textured: mean |dI/dx| over the window above 1 % of the grey range and the 25th percentile
-    # (dark, noisy backgrounds match consistently but wrongly)
-    texture = grad > max(np.percentile(grad, 25), 0.01 * (2 * radius + 1) ** 2)
-    interior = (best > 0) & (best < len(shifts) - 1)
-    margin = search + radius + 1
-    valid_x = np.zeros_like(texture)
-    valid_x[:, margin : w - margin] = True
-    return disparity, texture & interior & valid_x
+    disparity, interior = _subpixel_minimum(_shift_costs(a, b, 1, shifts, radius), shifts)
+    return disparity, interior & _textured(a, radius, search)
 
 
 def _consistent(d_ab: np.ndarray, d_ba: np.ndarray, tol: float = 1.0) -> np.ndarray:
