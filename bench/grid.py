@@ -33,6 +33,9 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "bench"))
+
+from tradeoff import DIBR_VARIANTS  # noqa: E402
 
 from lfcl.baselines import INTERPOLATIONS, blend_grid, dibr_grid  # noqa: E402
 from lfcl.grid import mean_of_orders, reconstruct_grid_with_info  # noqa: E402
@@ -77,11 +80,6 @@ def report(results: list, s: dict, step: int, name: str, seconds: float) -> None
           f"in neither {s['psnr_in_neither']:.2f})", flush=True)
     (ROOT / "bench" / "out").mkdir(parents=True, exist_ok=True)
     (ROOT / "bench" / "out" / "grid.json").write_text(json.dumps(results, indent=1))
-
-
-# (label, sampler, outer views) of the grid's DIBR baselines
-DIBR_VARIANTS = (("DIBR", "cubic", False), ("DIBR Lanczos-3", "lanczos3", False),
-                 ("DIBR outer", "cubic", "auto"), ("DIBR Lanczos-3 outer", "lanczos3", "auto"))
 
 
 def main(argv=None) -> int:

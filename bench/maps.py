@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 from quality import score  # noqa: E402
-from tradeoff import guide_render  # noqa: E402
+from tradeoff import DIBR_VARIANTS, guide_render  # noqa: E402
 from unshifted import evaluate_bands  # noqa: E402
 
 from lfcl.baselines import dibr  # noqa: E402
@@ -38,7 +38,7 @@ from lfcl.disparity import MATCHERS  # noqa: E402
 def renders(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: int) -> dict:
     inputs = truth[::rate]
     best = max(score(dibr(inputs, rate, maps, sampler, outer=outer), truth, rate)["psnr_mean"]
-               for sampler in ("cubic", "lanczos3") for outer in (False, "auto"))
+               for _, sampler, outer in DIBR_VARIANTS)
     return {"part": part, "case": label, "rate": rate, "dibr": best,
             "render": score(guide_render(inputs, rate, maps), truth, rate)["psnr_mean"]}
 

@@ -68,6 +68,12 @@ LENSLET_BASELINES = ((False, "DIBR lenslet"), ("auto", "DIBR outer lenslet"))  #
 # the bench's per-pixel maps: lfcl's default matcher, and the one-sided matcher before
 # 2026-12-22 (lfcl.disparity.MATCHERS), both given to every DIBR so the strongest keeps either
 MAP_KINDS = {"estimated": "two-sided", "pair-matched": "pair"}
+# the DIBR baselines (label, sampler, outer views): Keys cubic sampling (the floor, as in
+# 9919d92) and Lanczos-3 (stronger on the clean scenes), both again with the outer views where
+# the inputs choose them (lfcl.baselines.dibr's outer="auto"): the strongest DIBR lfcl has,
+# since lfcl's render draws on them too; bench/grid.py and bench/maps.py run the same four
+DIBR_VARIANTS = (("DIBR", "cubic", False), ("DIBR Lanczos-3", "lanczos3", False),
+                 ("DIBR outer", "cubic", "auto"), ("DIBR Lanczos-3 outer", "lanczos3", "auto"))
 PRESET_POINTS = ["today balanced", "fast", "balanced", "best", "balanced GT maps"]
 
 # the guided solve (lfcl.guide): DIBR render as start and soft data, Lanczos-6 shears; the
@@ -250,12 +256,7 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
     out.append({"case": case, "point": "linear blending", "seconds": 0.0, **base, "device": "host"})
     print(f"{case}: disparity {disparity[0]:+.2f}..{disparity[1]:+.2f}; blend {base['psnr_mean']:.2f} dB", flush=True)
     for kind, m in maps.items():
-        # the floor (Keys cubic sampling, as in 9919d92) and the same render with Lanczos-3
-        # sampling, stronger on the clean scenes: lfcl is compared with the stronger of the two
-        # and both again with the outer views where the inputs choose them (lfcl.baselines.dibr's
-        # outer="auto"): the strongest DIBR lfcl has, since lfcl's render draws on them too
-        for sampler, label, outer in (("cubic", "DIBR", False), ("lanczos3", "DIBR Lanczos-3", False),
-                                      ("cubic", "DIBR outer", "auto"), ("lanczos3", "DIBR Lanczos-3 outer", "auto")):
+        for label, sampler, outer in DIBR_VARIANTS:
             t0 = time.perf_counter()
             views = dibr(inputs, rate, m, sampler, outer=outer)
             s = score(views, truth, rate)
@@ -345,8 +346,7 @@ def summary_table(rows_out: list[dict]) -> list[str]:
     # lfcl's maps or the pair matcher's (the maps before 2026-12-22); and lfcl's own render
     # alone (DIBR with the unshifted hypothesis), which the solve starts from
     strongest = ("linear blending",) + tuple(f"{label} ({kind} disparity)" for kind in MAP_KINDS
-                                             for label in ("DIBR", "DIBR Lanczos-3", "DIBR outer",
-                                                           "DIBR Lanczos-3 outer"))
+                                             for label, _, _ in DIBR_VARIANTS)
     render_alone = "DIBR unshifted (estimated disparity)"
     head = (["case"] + list(base.values()) + [f"{p} (dB, s)" for p in preset_cols] + ["best/fast time"]
             + [f"{p} - strongest" for p in ("fast", "balanced", "best") if p in preset_cols]

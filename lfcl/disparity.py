@@ -158,8 +158,8 @@ def _shift_costs(a: np.ndarray, b: np.ndarray, step: int, shifts: np.ndarray, ra
 
 def _two_sided_costs(gray: np.ndarray, i: int, shifts: np.ndarray, radius: int) -> np.ndarray:
     """View i's cost volume against both neighbours: where the two sides' best shifts agree
-    within 1 px, their sum (two baselines average the noise and rule out a repeated texture's
-    false match on one side); elsewhere the side whose best cost is lower, doubled (the other
+    within 1 px, their sum (two baselines average the noise, and a false match on one side is
+    rarely the other side's best too); elsewhere the side whose best cost is lower, doubled (the other
     side's view of the pixel is occluded or leaves its image). An end view has one side."""
     n = len(gray)
     sides = [_shift_costs(gray[i], gray[j], j - i, shifts, radius) for j in (i - 1, i + 1) if 0 <= j < n]
@@ -200,6 +200,12 @@ def _textured(a: np.ndarray, radius: int, search: int) -> np.ndarray:
     return texture
 
 
+def _reference_neighbour(i: int, n: int) -> tuple[int, float]:
+    """The neighbour a view's map is checked and refined against: its right one, the last
+    view's left one; and the sign that turns a match toward it into HCI disparity."""
+    return (i + 1, 1.0) if i + 1 < n else (i - 1, -1.0)
+
+
 def _maps_consistent(maps: np.ndarray, tol: float = 1.0) -> np.ndarray:
     """Each view's map against its right neighbour's (the last view's against its left one's)
     where its disparity lands there: the check of a match both views agree on."""
@@ -207,8 +213,8 @@ def _maps_consistent(maps: np.ndarray, tol: float = 1.0) -> np.ndarray:
     x = np.arange(w)[None, :]
     ok = np.empty(maps.shape, dtype=bool)
     for i in range(n):
-        j = i + 1 if i + 1 < n else i - 1
-        target = np.clip(np.rint(x - (j - i) * maps[i]).astype(int), 0, w - 1)
+        j, sign = _reference_neighbour(i, n)
+        target = np.clip(np.rint(x - sign * maps[i]).astype(int), 0, w - 1)
         ok[i] = np.abs(maps[i] - np.take_along_axis(maps[j], target, axis=1)) < tol
     return ok
 
@@ -233,7 +239,7 @@ def _pair_maps(gray: np.ndarray, search: int, radius: int, refine: bool) -> np.n
     n = len(gray)
     maps = np.empty(gray.shape, dtype=np.float64)
     for i in range(n):
-        j, sign = (i + 1, 1.0) if i + 1 < n else (i - 1, -1.0)
+        j, sign = _reference_neighbour(i, n)
         d, ok = match_disparity(gray[i], gray[j], search, radius)
         d_back, _ = match_disparity(gray[j], gray[i], search, radius)
         ok &= _consistent(d, d_back)
@@ -258,8 +264,8 @@ def _two_sided_maps(gray: np.ndarray, search: int, radius: int, refine: bool) ->
     maps = np.empty_like(raw)
     for i in range(n):
         d = raw[i]
-        if refine:  # a(x) ~ b(x - d) with b the right neighbour; the last view's left one, sign flipped
-            j, sign = (i + 1, 1.0) if i + 1 < n else (i - 1, -1.0)
+        if refine:  # a(x) ~ b(x - sign d) with b the reference neighbour
+            j, sign = _reference_neighbour(i, n)
             refined = sign * refine_disparity(gray[i], gray[j], sign * d, radius)
             d = np.where(ok[i], np.clip(refined, d - 0.5, d + 0.5), d)
         maps[i] = _fill_rows(d, ok[i])
@@ -276,8 +282,9 @@ def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radiu
     and against their local median (``OUTLIER_RADIUS``).
     Against the one-sided ``"pair"`` matcher (each view against its right neighbour, checked
     by matching back; lfcl's maps before 2026-12-22, kept to reproduce earlier figures) it
-    lifts DIBR by up to 2.3 dB where a scene's texture repeats within the search range
-    (HCI Tower at rate 4; README "The disparity maps", ``python bench/maps.py``).
+    lifts DIBR by up to 2.3 dB where one neighbour alone leaves the match ambiguous over a
+    wide search (HCI Tower at rate 4, +-14 px; README "The disparity maps", ``python
+    bench/maps.py``).
     Optionally (``refine``) refined to sub-pixel accuracy where trusted
     (:func:`refine_disparity`, at most 0.5 px); unconfident pixels are filled along the row
     from the background side.  A block matcher: edges are fattened by about ``radius`` px.
