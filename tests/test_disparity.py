@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lfcl.baselines import dibr
-from lfcl.disparity import MATCHERS, _median_window, disparity_maps
+from lfcl.disparity import MATCHERS, _near_median, disparity_maps
 from lfcl.metrics import psnr
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -108,11 +108,15 @@ def test_tower_at_rate_4_renders_better_through_the_two_sided_maps():
     assert scores["two-sided"] > scores["pair"] + 1.0
 
 
-def test_the_median_window_is_a_median():
-    x = np.random.default_rng(5).random((37, 23))
-    got = _median_window(x, 2, chunk=8)
+def test_the_median_check_is_a_median():
+    """The counting check against np.median over each window, on quarter-px values (ties at
+    the tolerance, as the parabola's maps have) and at the image edges (edge-replicated)."""
+    x = np.round(np.random.default_rng(5).normal(0, 1.5, (37, 23)) * 4) / 4
+    got = _near_median(x, 2, 1.0, chunk=8)
     padded = np.pad(x, 2, mode="edge")
-    want = np.array([[np.median(padded[y : y + 5, c : c + 5]) for c in range(23)] for y in range(37)])
+    median = np.array([[np.median(padded[y : y + 5, c : c + 5]) for c in range(23)] for y in range(37)])
+    want = np.abs(x - median) < 1.0
+    assert 0.2 < want.mean() < 0.9  # both outcomes occur
     np.testing.assert_array_equal(got, want)
 
 
