@@ -27,8 +27,8 @@ from .epi import sample_rows
 
 __all__ = ["blend", "dibr", "blend_grid", "dibr_grid", "warp_pair", "warp_view", "WarpedPair", "forward_warp",
            "fill_holes", "INTERPOLATIONS", "choose_interpolation", "interpolation_errors", "choose_render_for",
-           "SamplerEvidence", "OuterEvidence", "outer_view_errors", "choose_outer", "add_outer_views",
-           "mix_outer_views", "median_pair_difference", "OUTER_SPREAD"]
+           "SamplerEvidence", "OuterEvidence", "outer_view_errors", "outer_test_weight", "choose_outer",
+           "add_outer_views", "mix_outer_views", "median_pair_difference", "OUTER_SPREAD"]
 
 # the render's row samplers (lfcl.epi.sample_rows).  Lanczos-3 keeps more fine texture at
 # fractional shifts and is 0.01-0.32 dB stronger on the clean scenes of bench/tradeoff.py;
@@ -227,13 +227,14 @@ def warp_pair(floats: np.ndarray, disparities: np.ndarray, i: int, t: float, clo
 
 def mix_outer_views(floats: np.ndarray, disparities: np.ndarray, position: float, inner: tuple[int, ...],
                     outer: tuple[int, ...], image: np.ndarray, both: np.ndarray, disparity: np.ndarray,
-                    interpolation: str, spread: float, inverse_scale: np.ndarray | float = 1.0) -> np.ndarray:
+                    interpolation: str, spread: float, inverse_scale: np.ndarray | float = 1.0,
+                    outer_weight: float = 1.0) -> np.ndarray:
     """The two-view render ``image`` at ``position`` from the ``inner`` inputs (``both``, its
     ``disparity``: :meth:`WarpedPair.blend`) with the ``outer`` inputs mixed in where they see
     the same surface (their warped disparity within 1 px) and both inner inputs blend: each
     view weighs 1 / its distance (as the inner two do in the distance blend) times, for an
-    outer one, ``exp(-(|outer - image| / spread)^2)`` (the mean absolute difference over
-    the channels, times ``inverse_scale``), so an outer view that disagrees (its larger
+    outer one, ``outer_weight x exp(-(|outer - image| / spread)^2)`` (the mean absolute
+    difference over the channels, times ``inverse_scale``), so an outer view that disagrees (its larger
     shift carries the maps' errors further, or it sees another surface) drops out.
 
     The captured views' noise and each one's own sampling error average down over four
@@ -252,7 +253,7 @@ def mix_outer_views(floats: np.ndarray, disparities: np.ndarray, position: float
             seen = seen[..., None]
         same = valid & both & (np.abs(np.where(valid, d, 0.0) - disparity) <= 1.0)
         agree = np.exp(-(((np.abs(seen - image) * inverse_scale).mean(axis=-1) / max(spread, 1e-12)) ** 2))
-        w = np.where(same, agree / abs(position - j), 0.0)
+        w = np.where(same, outer_weight * agree / abs(position - j), 0.0)
         total = total + w[..., None] * seen
         weights = weights + w
     out = total / weights[..., None]
@@ -382,6 +383,19 @@ class OuterEvidence:
         return self.pixels > 0 and self.four[interpolation] < (1 - TIE) * self.two[interpolation]
 
 
+def outer_test_weight(inner: int) -> float:
+    """The factor on an outer view's distance weight in the leave-one-out, with ``inner`` (1
+    or 2) inner views: ``inner / 3``, which gives the outer views the share of the weight
+    they have in the render half-way between two inputs.  There the inner views are 1/2 away
+    (weight 2 each) and each outer one 3/2 (weight 2/3), a share m / (6 + m) for m outer
+    views; in the leave-one-out the inner views are 1 away and the outer ones 2, a share
+    m f / 2 / (inner + m f / 2), equal for f = inner / 3, whatever m.  Unscaled (f = 1) the
+    far end of 3 inputs had a third of the prediction where it has a seventh in the render,
+    and its error turned the outer views down on 14 of the 67 bands of ``bench/outer.py``
+    where they render better (README "The outer views")."""
+    return inner / 3
+
+
 def outer_view_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64,
                       interpolations: tuple[str, ...] = INTERPOLATIONS) -> OuterEvidence:
     """Leave-one-out on these inputs, for each of ``interpolations``, on up to ``max_rows`` image
@@ -389,8 +403,10 @@ def outer_view_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int
     with i - 2 and i + 2 mixed in (:func:`mix_outer_views`, their spread OUTER_SPREAD x
     :func:`median_pair_difference`), inputs with no outer neighbour skipped; with 3 inputs,
     which leave no inner input an outer neighbour, each end input rendered from its neighbour
-    alone and with the far end mixed in.  Fewer than 3 inputs: no evidence.  Evidence from
-    several light fields adds up (``+``)."""
+    alone and with the far end mixed in.  The outer views weigh :func:`outer_test_weight`
+    of their distance weight, so that they carry the share of the prediction they carry in
+    the render.  Fewer than 3 inputs: no evidence.  Evidence from several light fields adds
+    up (``+``)."""
     floats = np.asarray(floats, dtype=np.float64)
     disparities = np.asarray(disparities, dtype=np.float64)
     n, h = floats.shape[:2]
@@ -413,7 +429,8 @@ def outer_view_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int
             else:
                 image, disparity, both = warped[0]
                 disparity = np.where(both, disparity, 0.0)
-            mixed = mix_outer_views(sub, sub_maps, target, inner, outer, image, both, disparity, k, spreads[k])
+            mixed = mix_outer_views(sub, sub_maps, target, inner, outer, image, both, disparity, k, spreads[k],
+                                    outer_weight=outer_test_weight(len(inner)))
             evidence.two[k] += float(((image - sub[target]) ** 2)[both].sum())
             evidence.four[k] += float(((mixed - sub[target]) ** 2)[both].sum())
         pixels += int(both.sum())

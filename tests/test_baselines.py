@@ -228,3 +228,24 @@ def test_three_inputs_are_asked_from_their_ends_and_two_cannot_tell():
     assert evidence.pixels == 0 and not evidence.choice("cubic")
     with pytest.raises(ValueError, match="outer must be True, False or 'auto', got 'yes'"):
         dibr(clean, 2, wrong, outer="yes")
+
+
+def test_the_outer_views_weigh_in_the_leave_one_out_as_in_the_render():
+    from lfcl.baselines import outer_test_weight, outer_view_errors
+
+    for inner in (1, 2):  # their share half-way between inputs, m / (6 + m), whatever the m outer views
+        for m in (1, 2):
+            f = outer_test_weight(inner)
+            assert m * f / 2 / (inner + m * f / 2) == pytest.approx(m / (6 + m))
+    # 3 flat inputs, the far one brighter by delta, still maps: each end input is predicted from
+    # the middle one alone (exact for input 0, off by delta for input 2) and with the far end
+    delta, n_pixels = 0.01, 4 * 32
+    inputs = np.full((3, 4, 32), 0.5)
+    inputs[2] += delta
+    evidence = outer_view_errors(inputs, np.zeros((3, 4, 32)), interpolations=("cubic",))
+    # the spread is 8 x the median aligned difference, delta / 2 (half the pairs differ by delta)
+    w = outer_test_weight(1) * np.exp(-((delta / (4 * delta)) ** 2)) / 2  # input 2, 2 away from input 0
+    assert evidence.pixels == 2 * n_pixels
+    assert evidence.two["cubic"] == pytest.approx(n_pixels * delta**2)
+    # input 0 pulled toward input 2 by w / (1 + w); input 2 gets input 0's 0.5 from both sides
+    assert evidence.four["cubic"] == pytest.approx(n_pixels * ((w * delta / (1 + w)) ** 2 + delta**2))
