@@ -13,7 +13,7 @@ at three spreads, and as ``auto`` chooses, and scores the left-out views, no sol
 off-centre bands of each shared row scene and every row and column of HCI Tower 4-D
 (``bench/sampler.py``'s cases), with the maps lfcl estimates.
 
-    python bench/outer.py                         # -> bench/out/outer.json (about 10 min here)
+    python bench/outer.py                         # -> bench/out/outer.json (about 4 min here)
 """
 
 from __future__ import annotations
@@ -33,8 +33,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 from quality import score  # noqa: E402
 from unshifted import evaluate_bands  # noqa: E402
 
-import lfcl.baselines as baselines  # noqa: E402
-from lfcl.baselines import choose_interpolation, dibr, outer_view_errors  # noqa: E402
+from lfcl.baselines import OUTER_SPREAD, choose_interpolation, dibr, outer_view_errors  # noqa: E402
 
 SPREADS = (4.0, 8.0, 16.0)  # x the median difference of two aligned inputs; OUTER_SPREAD is one of them
 
@@ -48,14 +47,10 @@ def evaluate(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: i
             "loo_two": evidence.two[sampler], "loo_four": evidence.four[sampler], "pixels": evidence.pixels,
             "auto": bool(evidence.choice(sampler))}
     case["two"] = score(dibr(inputs, rate, maps, sampler), truth, rate)["psnr_mean"]
-    chosen = baselines.OUTER_SPREAD
-    try:
-        for spread in SPREADS:
-            baselines.OUTER_SPREAD = spread
-            case[f"outer {spread:g}"] = score(dibr(inputs, rate, maps, sampler, outer=True), truth, rate)["psnr_mean"]
-    finally:
-        baselines.OUTER_SPREAD = chosen
-    case["chosen"] = case[f"outer {chosen:g}"] if case["auto"] else case["two"]
+    for spread in SPREADS:
+        views = dibr(inputs, rate, maps, sampler, outer=True, outer_spread=spread)
+        case[f"outer {spread:g}"] = score(views, truth, rate)["psnr_mean"]
+    case["chosen"] = case[f"outer {OUTER_SPREAD:g}"] if case["auto"] else case["two"]
     ratio = f"{case['loo_four'] / case['loo_two']:.3f}" if case["pixels"] else "  -  "
     print(f"{part:<8} {label:<42} DIBR {case['two']:6.2f} dB | outer "
           + " ".join(f"{s:g}: {case[f'outer {s:g}'] - case['two']:+.2f}" for s in SPREADS)
@@ -75,7 +70,7 @@ def main(argv=None) -> int:
     summary = {}
     for part in ("central", "bands", "tower4d", "all"):
         rs = [r for r in results if part in ("all", r["part"])]
-        outer = np.array([r[f"outer {baselines.OUTER_SPREAD:g}"] - r["two"] for r in rs])
+        outer = np.array([r[f"outer {OUTER_SPREAD:g}"] - r["two"] for r in rs])
         chosen = np.array([r["chosen"] - r["two"] for r in rs])
         right = sum((r["auto"] == (o > 0)) or abs(o) < 0.005 for r, o in zip(rs, outer))
         summary[part] = {"cases": len(rs), "outer_mean_db": float(outer.mean()), "outer_worst_db": float(outer.min()),
@@ -88,7 +83,7 @@ def main(argv=None) -> int:
               f"auto {s['auto_mean_db']:+.3f} (worst {s['auto_worst_db']:+.2f}; on for {s['auto_on']}, "
               f"the better choice (or within 0.005 dB) on {right}), the better of the two {s['oracle_mean_db']:+.3f}")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"cases": results, "summary": summary, "outer_spread": baselines.OUTER_SPREAD,
+    args.out.write_text(json.dumps({"cases": results, "summary": summary, "outer_spread": OUTER_SPREAD,
                                     "seconds": round(time.perf_counter() - t0, 1)}, indent=1))
     print(f"{len(results)} cases in {time.perf_counter() - t0:.0f} s -> {args.out}")
     return 0

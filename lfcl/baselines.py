@@ -466,14 +466,15 @@ def choose_outer(floats: np.ndarray, disparities: np.ndarray, interpolation: str
 
 
 def dibr(views: np.ndarray, rate: int, disparities: np.ndarray, interpolation: str = "cubic",
-         outer: bool | str = False) -> np.ndarray:
+         outer: bool | str = False, outer_spread: float = OUTER_SPREAD) -> np.ndarray:
     """Render the views between inputs from the two nearest inputs and their disparity maps.
 
     views: (n, H, W[, C]); disparities: (n, H, W), px between consecutive inputs;
     ``interpolation``: the row sampler, one of INTERPOLATIONS or ``"auto"``
     (:func:`choose_interpolation`); ``outer``: also mix in the next input on each side where
-    it agrees (:func:`add_outer_views`, spread OUTER_SPREAD x :func:`median_pair_difference`),
-    True, False (the two-view DIBR of 9919d92) or ``"auto"`` (:func:`choose_outer`).  Returns
+    it agrees (:func:`add_outer_views`, spread ``outer_spread`` x :func:`median_pair_difference`;
+    the choice of ``"auto"`` is made at OUTER_SPREAD), True, False (the two-view DIBR of
+    9919d92) or ``"auto"`` (:func:`choose_outer`).  Returns
     ((n - 1) * rate + 1, H, W[, C]) in the dtype of ``views`` (inputs copied).
     """
     views = np.asarray(views)
@@ -487,7 +488,7 @@ def dibr(views: np.ndarray, rate: int, disparities: np.ndarray, interpolation: s
         interpolation = choose_interpolation(floats, disparities)
     if outer == "auto":
         outer = choose_outer(floats, disparities, interpolation)
-    spread = OUTER_SPREAD * median_pair_difference(floats, disparities, interpolation) if outer else 0.0
+    spread = outer_spread * median_pair_difference(floats, disparities, interpolation) if outer else 0.0
 
     def between(i: int, t: float) -> np.ndarray:
         image, both, disparity = warp_pair(floats, disparities, i, t, interpolation=interpolation).blend()
