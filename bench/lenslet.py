@@ -10,7 +10,7 @@
    these bands, are not fitted to one of them), rates 2 and 4: blending, DIBR, DIBR with the
    shared detail, lfcl ``balanced`` without and with ``lenslet=True``.
 
-    python bench/lenslet.py                   # both parts -> bench/out/lenslet.json
+    python bench/lenslet.py                   # both parts -> bench/out/lenslet.json (about 2 min here)
     python bench/lenslet.py --part bands --rates 2
 """
 

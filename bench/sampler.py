@@ -9,7 +9,7 @@ leave-one-out errors the choice sees, its pick, and DIBR with each kernel agains
 (the pick is right where its DIBR is the higher); then what other margins would have
 picked on the same cases, for the README. The tuned central bands are listed for reference.
 
-    python bench/sampler.py                       # -> bench/out/sampler.json (about 5 min here)
+    python bench/sampler.py                       # -> bench/out/sampler.json (about 3 min here)
     python bench/sampler.py --part tower4d
 """
 

@@ -10,7 +10,7 @@ scene, and every row and column of HCI Tower 4-D (``bench/sampler.py``'s cases),
 lfcl estimates. The limit (UNSHIFTED_LIMIT) was chosen on these cases, so this is a record of
 that choice, not a held-out check.
 
-    python bench/unshifted.py                     # -> bench/out/unshifted.json (about 5 min here)
+    python bench/unshifted.py                     # -> bench/out/unshifted.json (about 4 min here)
 """
 
 from __future__ import annotations
