@@ -16,7 +16,6 @@ row and column of HCI Tower 4-D (``bench/sampler.py``'s cases).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -27,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from quality import score  # noqa: E402
+from quality import score, write_cases  # noqa: E402
 from tradeoff import DIBR_VARIANTS, guide_render  # noqa: E402
 from unshifted import evaluate_bands  # noqa: E402
 
@@ -78,10 +77,7 @@ def main(argv=None) -> int:
             print(f"{part:<8} {len(rs)} cases, {what:<6}: mean {s['mean_gain_db']:+.3f} dB, worst {s['worst_db']:+.2f}"
                   f" ({worst}), best {s['best_db']:+.2f}; {s['below_minus_0.05']} below -0.05, "
                   f"{s['above_0.05']} above +0.05")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"cases": cases, "summary": summary,
-                                    "seconds": round(time.perf_counter() - t0, 1)}, indent=1))
-    print(f"{len(cases)} cases in {time.perf_counter() - t0:.0f} s -> {args.out}")
+    write_cases(args.out, cases, t0, summary=summary)
     return 0
 
 

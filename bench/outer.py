@@ -19,7 +19,6 @@ off-centre bands of each shared row scene and every row and column of HCI Tower 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -30,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from quality import score  # noqa: E402
+from quality import score, write_cases  # noqa: E402
 from unshifted import evaluate_bands  # noqa: E402
 
 from lfcl.baselines import OUTER_SPREAD, choose_interpolation, dibr, outer_view_errors  # noqa: E402
@@ -82,10 +81,7 @@ def main(argv=None) -> int:
               f"(worst {s['outer_worst_db']:+.2f}), "
               f"auto {s['auto_mean_db']:+.3f} (worst {s['auto_worst_db']:+.2f}; on for {s['auto_on']}, "
               f"the better choice (or within 0.005 dB) on {right}), the better of the two {s['oracle_mean_db']:+.3f}")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"cases": results, "summary": summary, "outer_spread": OUTER_SPREAD,
-                                    "seconds": round(time.perf_counter() - t0, 1)}, indent=1))
-    print(f"{len(results)} cases in {time.perf_counter() - t0:.0f} s -> {args.out}")
+    write_cases(args.out, results, t0, summary=summary, outer_spread=OUTER_SPREAD)
     return 0
 
 

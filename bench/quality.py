@@ -61,6 +61,16 @@ def score(views: np.ndarray, truth: np.ndarray, rate: int) -> dict:
             "psnr_views": [round(v, 3) for v in p]}
 
 
+def write_cases(path: Path, cases: list, started: float, **summary) -> None:
+    """The per-case benches' output: ``{"cases": ..., **summary, "seconds": ...}`` as JSON at
+    ``path`` (seconds since ``started``, a :func:`time.perf_counter` reading), and a line on
+    stdout."""
+    seconds = time.perf_counter() - started
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"cases": cases, **summary, "seconds": round(seconds, 1)}, indent=1))
+    print(f"{len(cases)} cases in {seconds:.0f} s -> {path}")
+
+
 def published_options(drange: float, rate: int) -> dict:
     scales = max(3, math.ceil(math.log2(max(drange, 1.0))))
     return dict(shear="nearest", min_height=256, scales=scales, dense_step=2**scales, init="lowpass", dual="authors")

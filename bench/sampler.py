@@ -16,7 +16,6 @@ picked on the same cases, for the README. The tuned central bands are listed for
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -27,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from quality import score  # noqa: E402
+from quality import score, write_cases  # noqa: E402
 from tradeoff import ALL_CASES, COLUMN_CASES, DATA, band_case, load_case  # noqa: E402
 
 from lfcl.baselines import CUBIC_MARGIN, SamplerEvidence, dibr, interpolation_errors  # noqa: E402
@@ -119,10 +118,7 @@ def main(argv=None) -> int:
         mark = "  <- CUBIC_MARGIN" if margin == CUBIC_MARGIN else ""
         print(f"held out, margin {100 * margin:.1f} %: {summary[-1]['right']} of {len(losses)} right, mean loss "
               f"{summary[-1]['mean_loss_db']:.3f} dB, worst {summary[-1]['worst_loss_db']:.2f} dB{mark}")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"cases": cases, "margins": summary,
-                                    "seconds": round(time.perf_counter() - t0, 1)}, indent=1))
-    print(f"{len(cases)} cases in {time.perf_counter() - t0:.0f} s -> {args.out}")
+    write_cases(args.out, cases, t0, margins=summary)
     return 0
 
 

@@ -16,7 +16,6 @@ that choice, not a held-out check.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -27,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from quality import score  # noqa: E402
+from quality import score, write_cases  # noqa: E402
 from sampler import ROWS, band_cases, tower4d_cases  # noqa: E402
 from tradeoff import ALL_CASES, DATA, MAP_KINDS, guide_renders, load_case  # noqa: E402
 
@@ -90,10 +89,7 @@ def main(argv=None) -> int:
         print(f"limit {limit:g} px: mean {gains.mean():+.3f} dB over {len(gains)} cases, worst {gains.min():+.2f}"
               f" ({worst}), {summary[-1]['below_minus_0.01']} below -0.01, {summary[-1]['above_0.05']} above"
               f" +0.05{mark}")
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"cases": results, "limits": summary,
-                                    "seconds": round(time.perf_counter() - t0, 1)}, indent=1))
-    print(f"{len(results)} cases in {time.perf_counter() - t0:.0f} s -> {args.out}")
+    write_cases(args.out, results, t0, limits=summary)
     return 0
 
 
