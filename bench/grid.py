@@ -1,6 +1,6 @@
 """Full parallax on HCI Tower 4-D: rows-then-columns against columns-then-rows and their mean,
-against bilinear blending and DIBR in the grid (inputs sampled with Keys cubic, and with
-Lanczos-3, each also with the outer views where a pass's inputs choose them; each through
+against bilinear blending and DIBR in the grid (inputs sampled with Keys cubic, Lanczos-3 and
+Lanczos-6, each also with the outer views where a pass's inputs choose them; each through
 lfcl's maps and through the pair matcher's, lfcl's maps before 2026-12-22), from every 2nd
 view (5 x 5 -> 9 x 9) and every 4th (3 x 3 -> 9 x 9).
 

@@ -1,13 +1,14 @@
 """A held-out check of the render sampler's choice (``lfcl.baselines.choose_interpolation``).
 
-The choice's 1 % margin for Keys cubic (``CUBIC_MARGIN``) was set on the 11 central 32-row
-bands of ``bench/tradeoff.py``. This bench scores the same rule where it was not set: every
+The choice's 1 % margins for Keys cubic and Lanczos-6 against Lanczos-3 (``CUBIC_MARGIN``,
+``LANCZOS6_MARGIN``) were set on the 11 central 32-row bands of ``bench/tradeoff.py``. This
+bench scores the same rule where it was not set: every
 row and every column of HCI Tower 4-D (its central 32 rows, columns transposed as the grid
 pass sees them) and two off-centre bands (at 1/4 and 3/4 of the height) of each shared row
 scene, at the tradeoff bench's rates, with the maps lfcl estimates. For each case: the
 leave-one-out errors the choice sees, its pick, and DIBR with each kernel against the truth
-(the pick is right where its DIBR is the higher); then what other margins would have
-picked on the same cases, for the README. The tuned central bands are listed for reference.
+(the pick is right where its DIBR is the highest of the three); then what other margins for
+Keys cubic would have picked on the same cases, for the README. The tuned central bands are listed for reference.
 
     python bench/sampler.py                       # -> bench/out/sampler.json (about 3 min here)
     python bench/sampler.py --part tower4d
@@ -29,7 +30,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 from quality import score, write_cases  # noqa: E402
 from tradeoff import ALL_CASES, COLUMN_CASES, DATA, band_case, load_case  # noqa: E402
 
-from lfcl.baselines import CUBIC_MARGIN, SamplerEvidence, dibr, interpolation_errors  # noqa: E402
+from lfcl.baselines import CUBIC_MARGIN, INTERPOLATIONS, SamplerEvidence, dibr, interpolation_errors  # noqa: E402
 from lfcl.grid import grid_column  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder, read_grid  # noqa: E402
 
@@ -40,9 +41,14 @@ MARGINS = (0.0, 0.002, 0.004, 0.006, 0.008, 0.01, 0.015, 0.02)
 
 
 def pick(case: dict, margin: float) -> str:
-    """What :meth:`SamplerEvidence.choice` picks from a case's stored evidence with another margin."""
-    errors = {"cubic": case["loo_cubic"], "lanczos3": case["loo_lanczos3"]}
+    """What :meth:`SamplerEvidence.choice` picks from a case's stored evidence with another
+    margin for Keys cubic (Lanczos-6's margin as in the library)."""
+    errors = {k: case[f"loo_{k}"] for k in INTERPOLATIONS}
     return SamplerEvidence(errors, case["pixels"], case["sampled"]).choice(margin)
+
+
+def best_dibr(case: dict) -> float:
+    return max(case[f"dibr_{k}"] for k in INTERPOLATIONS)
 
 
 def evaluate(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: int) -> dict:
@@ -50,16 +56,17 @@ def evaluate(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: i
     evidence = interpolation_errors(inputs, maps)
     case = {"part": part, "case": label, "rate": rate, "choice": evidence.choice(),
             "pixels": evidence.pixels, "sampled": evidence.sampled,
-            "loo_cubic": evidence.errors["cubic"], "loo_lanczos3": evidence.errors["lanczos3"]}
-    for kernel in ("cubic", "lanczos3"):
+            **{f"loo_{k}": evidence.errors[k] for k in INTERPOLATIONS}}
+    for kernel in INTERPOLATIONS:
         case[f"dibr_{kernel}"] = score(dibr(inputs, rate, maps, kernel), truth, rate)["psnr_mean"]
-    best = max(case["dibr_cubic"], case["dibr_lanczos3"])
-    case["loss"] = best - case[f"dibr_{case['choice']}"]
+    case["loss"] = best_dibr(case) - case[f"dibr_{case['choice']}"]
     verdict = "right" if case["loss"] == 0 else f"wrong by {case['loss']:.2f} dB"
-    ratio = case["loo_cubic"] / case["loo_lanczos3"] - 1 if case["loo_lanczos3"] else float("nan")
-    print(f"{part:<8} {label:<30} x{rate}  cubic {100 * ratio:+6.2f} % in leave-one-out  picks {case['choice']:<8}"
-          f"  DIBR cubic {case['dibr_cubic']:.2f}  Lanczos-3 {case['dibr_lanczos3']:.2f} dB"
-          f"  {verdict}", flush=True)
+    ratios = {k: case[f"loo_{k}"] / case["loo_lanczos3"] - 1 if case["loo_lanczos3"] else float("nan")
+              for k in ("cubic", "lanczos6")}
+    print(f"{part:<8} {label:<30} x{rate}  leave-one-out against Lanczos-3: cubic {100 * ratios['cubic']:+6.2f} %, "
+          f"Lanczos-6 {100 * ratios['lanczos6']:+6.2f} %  picks {case['choice']:<8}"
+          f"  DIBR cubic {case['dibr_cubic']:.2f}  Lanczos-3 {case['dibr_lanczos3']:.2f}"
+          f"  Lanczos-6 {case['dibr_lanczos6']:.2f} dB  {verdict}", flush=True)
     return case
 
 
@@ -111,7 +118,7 @@ def main(argv=None) -> int:
     held_out = [c for c in cases if c["part"] != "tuned"]
     summary = []
     for margin in MARGINS:
-        losses = [max(c["dibr_cubic"], c["dibr_lanczos3"]) - c[f"dibr_{pick(c, margin)}"] for c in held_out]
+        losses = [best_dibr(c) - c[f"dibr_{pick(c, margin)}"] for c in held_out]
         summary.append({"margin": margin, "right": sum(x == 0 for x in losses), "cases": len(losses),
                         "mean_loss_db": float(np.mean(losses)) if losses else 0.0,
                         "worst_loss_db": float(np.max(losses)) if losses else 0.0})

@@ -10,6 +10,8 @@ Variants, all through lfcl.reconstruct with the range 0 .. D given:
 * "published frame, unguided": the authors' frame, today's unguided solve (balanced preset);
 * "tight frame, unguided": lfcl's tight frame (lfcl/tightframe.py), density 2;
 * "guided (default)": the default, disparity-guided solve;
+* "guided, Lanczos-3 render": the same with the render's sampler fixed to Lanczos-3 (what
+  ``auto`` picked at every point before Lanczos-6 joined the choice, 2026-12-22);
 * "guided, refined maps": the same with the sub-pixel refinement of its disparity maps.
 
     python bench/slopes.py                     # D = 4, 8, 16, 32; both textures
@@ -40,6 +42,7 @@ VARIANTS = {
     "published frame, unguided": dict(guide="none", frame="authors"),
     "tight frame, unguided": dict(guide="none", frame="tight", frame_density=2.0),
     "guided (default)": dict(),
+    "guided, Lanczos-3 render": dict(guide_options=GuideOptions(interpolation="lanczos3")),
     "guided, refined maps": dict(guide_options=GuideOptions(refine_maps=True)),
 }
 

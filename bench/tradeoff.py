@@ -69,11 +69,13 @@ LENSLET_BASELINES = ((False, "DIBR lenslet"), ("auto", "DIBR outer lenslet"))  #
 # 2026-12-22 (lfcl.disparity.MATCHERS), both given to every DIBR so the strongest keeps either
 MAP_KINDS = {"estimated": "two-sided", "pair-matched": "pair"}
 # the DIBR baselines (label, sampler, outer views): Keys cubic sampling (the floor, as in
-# 9919d92) and Lanczos-3 (stronger on the clean scenes), both again with the outer views where
-# the inputs choose them (lfcl.baselines.dibr's outer="auto"): the strongest DIBR lfcl has,
-# since lfcl's render draws on them too; bench/grid.py and bench/maps.py run the same four
+# 9919d92), Lanczos-3 (stronger on the clean scenes) and Lanczos-6 (since 2026-12-22: strongest
+# where the maps are exact), each again with the outer views where the inputs choose them
+# (lfcl.baselines.dibr's outer="auto"): the strongest DIBR lfcl has, since lfcl's render draws
+# on them too; bench/grid.py and bench/maps.py run the same six
 DIBR_VARIANTS = (("DIBR", "cubic", False), ("DIBR Lanczos-3", "lanczos3", False),
-                 ("DIBR outer", "cubic", "auto"), ("DIBR Lanczos-3 outer", "lanczos3", "auto"))
+                 ("DIBR outer", "cubic", "auto"), ("DIBR Lanczos-3 outer", "lanczos3", "auto"),
+                 ("DIBR Lanczos-6", "lanczos6", False), ("DIBR Lanczos-6 outer", "lanczos6", "auto"))
 PRESET_POINTS = ["today balanced", "fast", "balanced", "best", "balanced GT maps"]
 
 # the guided solve (lfcl.guide): DIBR render as start and soft data, Lanczos-6 shears; the
@@ -337,6 +339,9 @@ def summary_table(rows_out: list[dict]) -> list[str]:
             "DIBR (pair-matched disparity)": "DIBR pair", "DIBR Lanczos-3 (pair-matched disparity)": "DIBR L3 pair",
             "DIBR outer (pair-matched disparity)": "DIBR outer pair",
             "DIBR Lanczos-3 outer (pair-matched disparity)": "DIBR L3 outer pair"}
+    for kind, short in (("estimated", "est."), ("ground truth", "GT"), ("pair-matched", "pair")):
+        base[f"DIBR Lanczos-6 ({kind} disparity)"] = f"DIBR L6 {short}"
+        base[f"DIBR Lanczos-6 outer ({kind} disparity)"] = f"DIBR L6 outer {short}"
     if any(r["point"].startswith("DIBR lenslet") for r in rows_out):
         base["DIBR lenslet (estimated disparity)"] = "DIBR lenslet"
         base["DIBR outer lenslet (estimated disparity)"] = "DIBR outer lenslet"

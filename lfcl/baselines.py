@@ -32,9 +32,12 @@ __all__ = ["blend", "dibr", "blend_grid", "dibr_grid", "warp_pair", "warp_view",
 
 # the render's row samplers (lfcl.epi.sample_rows).  Lanczos-3 keeps more fine texture at
 # fractional shifts and is 0.01-0.32 dB stronger on the clean scenes of bench/tradeoff.py;
-# Keys cubic smooths a little and is 0.07-0.11 dB stronger on the Lytro scene (README
-# "The render's interpolation"), so "auto" asks the inputs (choose_interpolation)
-INTERPOLATIONS = ("cubic", "lanczos3")
+# Keys cubic smooths a little and is 0.07-0.11 dB stronger on the Lytro scene; Lanczos-6
+# shifts a texture that the maps follow exactly 8-10 dB more faithfully (the disparity
+# sweep) but rings on real scenes' map errors, 0.01-0.34 dB below Lanczos-3 on 11 of the 13
+# cases (README "The render's interpolation"), so "auto" asks the inputs (choose_interpolation)
+INTERPOLATIONS = ("cubic", "lanczos3", "lanczos6")
+REFERENCE_SAMPLER = "lanczos3"  # what the render takes unless the inputs show another kernel clearly better
 
 
 def _dense_row(views: np.ndarray, rate: int, between) -> np.ndarray:
@@ -301,6 +304,11 @@ INFORMATIVE = 0.1  # the least share of the leave-one-out's pixels at fractional
 # neighbours (where cubic won it by 0.1-0.3 %, Amethyst x8 and Backgammon x4, Lanczos-3 rendered
 # the left-out views better; by 1.5 %, Lytro, cubic did: README)
 CUBIC_MARGIN = 0.01
+# Lanczos-6 must beat Lanczos-3 by this share: the two-gap test's larger map errors count
+# against the longer kernel, yet on the central bands where it came within 0.22 % of
+# Lanczos-3 (Backgammon x4, Amethyst x8) it rendered the left-out views 0.01-0.19 dB worse;
+# where the maps are exact its error is 50-65 % lower (the disparity sweep's layer)
+LANCZOS6_MARGIN = 0.01
 # the outer views' photometric spread, x the median difference of two aligned inputs
 # (median_pair_difference): 4 (the guide's consistency scale) to 16 rendered the left-out
 # views of the shared cases alike within 0.08 dB, 8 best on most (README "The outer views")
@@ -322,17 +330,25 @@ class SamplerEvidence:
         return SamplerEvidence({k: self.errors[k] + other.errors[k] for k in INTERPOLATIONS},
                                self.pixels + other.pixels, self.sampled + other.sampled)
 
-    def choice(self, margin: float = CUBIC_MARGIN) -> str:
-        """Lanczos-3 unless the inputs show Keys cubic rendering them better; also where the
-        evidence is too thin (fewer
-        than 3 inputs, or shifts nearly all whole pixels: a whole-pixel leave-one-out cannot
-        show how a kernel renders the views between, at fractional shifts, where Lanczos-3
-        keeps more detail: the disparity sweep's whole-pixel points lost ~4 dB with cubic);
-        Keys cubic where its error is lower by more than ``margin`` of it (CUBIC_MARGIN;
-        ``bench/sampler.py`` scores other margins on held-out cases)."""
+    def choice(self, margin: float = CUBIC_MARGIN, lanczos6_margin: float = LANCZOS6_MARGIN) -> str:
+        """Lanczos-3 unless the inputs show another kernel rendering them better by its
+        margin of Lanczos-3's error (Keys cubic: ``margin``, CUBIC_MARGIN; Lanczos-6:
+        ``lanczos6_margin``; the lower error of the two where both do; ``bench/sampler.py``
+        scores other margins on held-out cases).  Lanczos-3 also where the evidence is too
+        thin: fewer than 3 inputs, or shifts nearly all whole pixels (fewer than INFORMATIVE
+        of them fractional), where every kernel renders the inputs from each other alike. A
+        whole-pixel leave-one-out cannot show how a kernel renders the views between, at
+        fractional shifts: there Keys cubic loses detail (the disparity sweep's whole-pixel
+        points lost ~4 dB with it) and Lanczos-6, where the maps are exact, gains it on a
+        smooth layer (8.6 dB at 3 px, D = 8, broadband) but rings at occlusions (lfcl's
+        guided solve of the layered scene of ``tests/test_guide.py`` with its true maps: 39.58
+        dB against 39.89 with Lanczos-3)."""
         if self.pixels == 0 or self.pixels < INFORMATIVE * self.sampled:
-            return "lanczos3"
-        return "cubic" if self.errors["cubic"] < (1 - margin) * self.errors["lanczos3"] else "lanczos3"
+            return REFERENCE_SAMPLER
+        reference = self.errors[REFERENCE_SAMPLER]
+        margins = {"cubic": margin, "lanczos6": lanczos6_margin}
+        better = [k for k, m in margins.items() if self.errors[k] < (1 - m) * reference]
+        return min(better, key=lambda k: self.errors[k]) if better else REFERENCE_SAMPLER
 
 
 def interpolation_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> SamplerEvidence:
@@ -453,9 +469,10 @@ def choose_render_for(light_fields: Iterable[tuple[np.ndarray, np.ndarray]], max
 
 def choose_interpolation(floats: np.ndarray, disparities: np.ndarray, max_rows: int = 64) -> str:
     """The render's row sampler for a light field, from its inputs alone
-    (:func:`interpolation_errors`, :meth:`SamplerEvidence.choice`): the kernel with the lower
-    leave-one-out error at fractional shifts (cubic by a margin), Lanczos-3 where the inputs
-    cannot tell (fewer than 3, or whole-pixel shifts).  README "The render's interpolation"."""
+    (:func:`interpolation_errors`, :meth:`SamplerEvidence.choice`): Lanczos-3 unless Keys
+    cubic or Lanczos-6 has a clearly lower leave-one-out error at fractional shifts;
+    Lanczos-3 where the inputs cannot tell (fewer than 3, or whole-pixel shifts).  README
+    "The render's interpolation"."""
     return interpolation_errors(floats, disparities, max_rows).choice()
 
 

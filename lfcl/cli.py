@@ -120,9 +120,9 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
                    help="views decoded from a lenslet (plenoptic) camera, e.g. a Lytro: put back the fine detail "
                         "that neighbouring views share at the same pixel (README 'Lenslet cameras')")
     g.add_argument("--render-interpolation", choices=("auto",) + INTERPOLATIONS, default="auto",
-                   help="the guide's render samples the inputs with Keys cubic or Lanczos-3; auto (default): "
-                        "whichever renders each inner input from its neighbours better (README 'The render's "
-                        "interpolation')")
+                   help="the guide's render samples the inputs with Keys cubic, Lanczos-3 or Lanczos-6; auto "
+                        "(default): Lanczos-3 unless another renders each inner input from its neighbours "
+                        "clearly better (README 'The render's interpolation')")
     g.add_argument("--unshifted", type=_nonnegative_float, default=UNSHIFTED_LIMIT, metavar="PX",
                    help="where the maps' disparity is at most PX px between inputs, the render takes the inputs' "
                         "plain blend where they agree better unshifted than warped (default %(default)s; 0: never; "

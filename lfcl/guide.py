@@ -89,7 +89,7 @@ class GuideOptions:
     # whole, as before 2026-12-21; README "Guidance")
     residual: bool = True
     refine_maps: bool = False  # sub-pixel refinement of the estimated maps (lfcl.disparity.refine_disparity)
-    # the render's row sampler: cubic | lanczos3 | auto (chosen once per light field from the
+    # the render's row sampler: cubic | lanczos3 | lanczos6 | auto (chosen once per light field from the
     # inputs, lfcl.baselines.choose_interpolation; README "The render's interpolation")
     interpolation: str = "auto"
     # the unshifted hypothesis: where the render's disparity is at most this many px between

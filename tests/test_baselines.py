@@ -129,9 +129,10 @@ def _row(noise=0.0, n=5, rate=2, seed=4):
 
 def test_the_render_samples_a_clean_texture_with_lanczos_and_noisy_inputs_with_cubic():
     """Leave-one-out on the inputs picks the sampler that renders the left-out views better:
-    Lanczos-3 keeps a clean texture's fine detail at fractional shifts, Keys cubic smooths
-    independent noise (sigma 0.05 of the range)."""
-    for noise, expected in ((0.0, "lanczos3"), (0.05, "cubic")):
+    with exact maps Lanczos-6 keeps a clean texture's fine detail at fractional shifts best
+    (its leave-one-out error 2 % below Lanczos-3's), Keys cubic smooths independent noise
+    (sigma 0.02 and 0.05 of the range)."""
+    for noise, expected in ((0.0, "lanczos6"), (0.02, "cubic"), (0.05, "cubic")):
         truth, inputs, maps = _row(noise)
         assert choose_interpolation(inputs, maps) == expected
         scores = {k: np.mean([psnr(v, t, 1.0) for v, t in zip(dibr(inputs, 2, maps, k)[1::2], truth[1::2])])
@@ -143,7 +144,9 @@ def test_the_render_samples_a_clean_texture_with_lanczos_and_noisy_inputs_with_c
 def test_inputs_that_cannot_tell_leave_the_render_to_lanczos3():
     """With whole-pixel disparities every kernel renders the inputs from each other exactly
     (no evidence: no pixel counts), yet the views between are fractional shifts, where
-    Lanczos-3 keeps the detail; with two inputs there is no leave-one-out at all."""
+    Lanczos-3 keeps the detail that Keys cubic loses (Lanczos-6 would keep more on this
+    smooth layer, but rings at occlusions, tests/test_guide.py); with two inputs there is no
+    leave-one-out at all."""
     from lfcl.baselines import interpolation_errors
     from lfcl.synthetic import layer_views
 
@@ -156,25 +159,29 @@ def test_inputs_that_cannot_tell_leave_the_render_to_lanczos3():
     assert scores["lanczos3"] > scores["cubic"] + 1.0
     truth, inputs, maps = _row(n=2)
     assert choose_interpolation(inputs, maps) == "lanczos3"
-    with pytest.raises(ValueError, match="interpolation must be one of cubic, lanczos3, got 'sinc'"):
+    with pytest.raises(ValueError, match="interpolation must be one of cubic, lanczos3, lanczos6, got 'sinc'"):
         dibr(inputs, 2, maps, "sinc")
 
 
-def test_cubic_needs_a_clear_margin_and_enough_fractional_pixels():
-    from lfcl.baselines import CUBIC_MARGIN, INFORMATIVE, SamplerEvidence
+def test_another_kernel_needs_a_clear_margin_and_enough_fractional_pixels():
+    from lfcl.baselines import CUBIC_MARGIN, INFORMATIVE, LANCZOS6_MARGIN, SamplerEvidence
 
-    def choice(cubic, pixels=100, sampled=100):
-        return SamplerEvidence({"cubic": cubic, "lanczos3": 1.0}, pixels, sampled).choice()
+    def choice(cubic, lanczos6=1.1, pixels=100, sampled=100):
+        return SamplerEvidence({"cubic": cubic, "lanczos3": 1.0, "lanczos6": lanczos6}, pixels, sampled).choice()
 
     assert choice(1 - 2 * CUBIC_MARGIN) == "cubic"
     assert choice(1 - CUBIC_MARGIN / 2) == "lanczos3"  # within the two-gap test's bias toward smoothing
     assert choice(1.2) == "lanczos3"
+    assert choice(1.2, lanczos6=1 - 2 * LANCZOS6_MARGIN) == "lanczos6"
+    assert choice(1.2, lanczos6=1 - LANCZOS6_MARGIN / 2) == "lanczos3"  # the longer kernel rings on map errors
+    assert choice(0.9, lanczos6=0.8) == "lanczos6" and choice(0.8, lanczos6=0.9) == "cubic"  # both clear: the lower
     assert choice(0.5, pixels=int(INFORMATIVE * 100) - 1) == "lanczos3"  # too few pixels tell the kernels apart
+    assert choice(1.2, lanczos6=0.5, pixels=int(INFORMATIVE * 100) - 1) == "lanczos3"
     # another margin (bench/sampler.py scores them on held-out cases): 0.5 % lower is cubic at 0.4 %
-    evidence = SamplerEvidence({"cubic": 0.995, "lanczos3": 1.0}, 100, 100)
+    evidence = SamplerEvidence({"cubic": 0.995, "lanczos3": 1.0, "lanczos6": 1.0}, 100, 100)
     assert (evidence.choice(), evidence.choice(0.004), evidence.choice(0.0)) == ("lanczos3", "cubic", "cubic")
-    total = SamplerEvidence({"cubic": 0.5, "lanczos3": 1.0}, 50, 100) + SamplerEvidence({"cubic": 0.0, "lanczos3": 0.0},
-                                                                                        0, 100)
+    total = (SamplerEvidence({"cubic": 0.5, "lanczos3": 1.0, "lanczos6": 1.0}, 50, 100)
+             + SamplerEvidence({"cubic": 0.0, "lanczos3": 0.0, "lanczos6": 0.0}, 0, 100))
     assert (total.pixels, total.sampled, total.choice()) == (50, 200, "cubic")
 
 

@@ -154,7 +154,8 @@ def test_the_render_keeps_at_least_the_floor_where_both_inputs_see_the_pixel():
     ("edge", 2.0, "GuideOptions.edge must be <= 1, got 2.0"),
     ("sigma", -1.0, "GuideOptions.sigma must be >= 0, got -1.0"),
     ("strength", "high", "GuideOptions.strength must be a finite number, got 'high'"),
-    ("interpolation", "sinc", "GuideOptions.interpolation must be auto or one of cubic, lanczos3, got 'sinc'"),
+    ("interpolation", "sinc",
+     "GuideOptions.interpolation must be auto or one of cubic, lanczos3, lanczos6, got 'sinc'"),
     ("outer", "yes", "GuideOptions.outer must be one of auto, on, off, got 'yes'"),
 ])
 def test_guide_options_out_of_range_are_refused_naming_the_field(field, value, message):
