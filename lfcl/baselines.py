@@ -313,6 +313,10 @@ LANCZOS6_MARGIN = 0.01
 # (median_pair_difference): 4 (the guide's consistency scale) to 16 rendered the left-out
 # views of the shared cases alike within 0.08 dB, 8 best on most (README "The outer views")
 OUTER_SPREAD = 8.0
+# the leave-one-out error, as a share of the inputs' variation, below which they are one
+# surface's translations (30 dB): a single layer at whole-pixel disparity with its estimated
+# maps 2e-5 - 2.2e-4 (the disparity sweep), 16 layered scenes with occlusions 0.006-0.15
+EXACT = 1e-3
 TIE = 1e-6  # relative: leave-one-out errors this close are a tie (rounding), which keeps the two-view render
 
 
@@ -320,31 +324,45 @@ TIE = 1e-6  # relative: leave-one-out errors this close are a tie (rounding), wh
 class SamplerEvidence:
     """What the inputs say about the render's sampler (:func:`interpolation_errors`): the
     leave-one-out squared error of each kernel summed over the pixels whose shift is
-    fractional (``pixels`` of them, of ``sampled``), where the kernels differ."""
+    fractional (``pixels`` of them, of ``sampled``), where the kernels differ; and, over all
+    ``sampled`` pixels, Lanczos-3's squared error (``whole_error``) against the left-out
+    inputs' own variation (``signal``: squared deviations from their mean), which says
+    whether the inputs are exact translations of each other."""
 
     errors: dict[str, float]
     pixels: int
     sampled: int
+    whole_error: float = 0.0
+    signal: float = 0.0
 
     def __add__(self, other: SamplerEvidence) -> SamplerEvidence:
         return SamplerEvidence({k: self.errors[k] + other.errors[k] for k in INTERPOLATIONS},
-                               self.pixels + other.pixels, self.sampled + other.sampled)
+                               self.pixels + other.pixels, self.sampled + other.sampled,
+                               self.whole_error + other.whole_error, self.signal + other.signal)
+
+    def exact_translation(self) -> bool:
+        """The inputs render each other to within EXACT of their variation (30 dB): one
+        unoccluded surface moving by whole pixels, every view between a fractional
+        translation of it."""
+        return self.signal > 0 and self.whole_error <= EXACT * self.signal
 
     def choice(self, margin: float = CUBIC_MARGIN, lanczos6_margin: float = LANCZOS6_MARGIN) -> str:
         """Lanczos-3 unless the inputs show another kernel rendering them better by its
         margin of Lanczos-3's error (Keys cubic: ``margin``, CUBIC_MARGIN; Lanczos-6:
         ``lanczos6_margin``; the lower error of the two where both do; ``bench/sampler.py``
-        scores other margins on held-out cases).  Lanczos-3 also where the evidence is too
-        thin: fewer than 3 inputs, or shifts nearly all whole pixels (fewer than INFORMATIVE
-        of them fractional), where every kernel renders the inputs from each other alike. A
-        whole-pixel leave-one-out cannot show how a kernel renders the views between, at
-        fractional shifts: there Keys cubic loses detail (the disparity sweep's whole-pixel
-        points lost ~4 dB with it) and Lanczos-6, where the maps are exact, gains it on a
-        smooth layer (8.6 dB at 3 px, D = 8, broadband) but rings at occlusions (lfcl's
-        guided solve of the layered scene of ``tests/test_guide.py`` with its true maps: 39.58
-        dB against 39.89 with Lanczos-3)."""
+        scores other margins on held-out cases).  Where the evidence is too thin (fewer than
+        3 inputs, or shifts nearly all whole pixels: fewer than INFORMATIVE of them
+        fractional) every kernel renders the inputs from each other alike, and a whole-pixel
+        leave-one-out cannot show how a kernel renders the views between, at fractional
+        shifts: there Lanczos-3, which keeps the detail Keys cubic loses (the disparity
+        sweep's whole-pixel points lost ~4 dB with cubic) and rings less than Lanczos-6 at
+        occlusions (16 layered scenes at whole-pixel disparities, fast preset: Lanczos-6
+        -0.14 ... +0.10 dB, mean -0.02); but Lanczos-6 where the inputs are exact
+        translations of each other (:meth:`exact_translation`: no occlusion, every view
+        between a fractional translation, which the longer windowed sinc interpolates best:
+        the sweep's whole-pixel points, 28.0 -> 36.5 dB at 1 px, D = 4, broadband)."""
         if self.pixels == 0 or self.pixels < INFORMATIVE * self.sampled:
-            return REFERENCE_SAMPLER
+            return "lanczos6" if self.exact_translation() else REFERENCE_SAMPLER
         reference = self.errors[REFERENCE_SAMPLER]
         margins = {"cubic": margin, "lanczos6": lanczos6_margin}
         better = [k for k, m in margins.items() if self.errors[k] < (1 - m) * reference]
@@ -368,12 +386,15 @@ def interpolation_errors(floats: np.ndarray, disparities: np.ndarray, max_rows: 
     sub, sub_maps = floats[:, rows], disparities[:, rows]
     for i in range(1, n - 1):
         fractional = np.abs(sub_maps[i] - np.rint(sub_maps[i])) > WHOLE_PIXEL
-        errors = {}
+        errors, whole = {}, 0.0
         for interpolation in INTERPOLATIONS:
             pair = warp_pair(sub[[i - 1, i + 1]], 2 * sub_maps[[i - 1, i + 1]], 0, 0.5, interpolation=interpolation)
             squared = (pair.blend()[0] - sub[i]) ** 2
             errors[interpolation] = float(squared[fractional].sum())
-        evidence = evidence + SamplerEvidence(errors, int(fractional.sum()), fractional.size)
+            if interpolation == REFERENCE_SAMPLER:
+                whole = float(squared.sum())
+        signal = float(((sub[i] - sub[i].mean()) ** 2).sum())
+        evidence = evidence + SamplerEvidence(errors, int(fractional.sum()), fractional.size, whole, signal)
     return evidence
 
 

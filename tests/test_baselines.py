@@ -141,22 +141,28 @@ def test_the_render_samples_a_clean_texture_with_lanczos_and_noisy_inputs_with_c
         np.testing.assert_array_equal(dibr(inputs, 2, maps, "auto"), dibr(inputs, 2, maps, expected))
 
 
-def test_inputs_that_cannot_tell_leave_the_render_to_lanczos3():
-    """With whole-pixel disparities every kernel renders the inputs from each other exactly
-    (no evidence: no pixel counts), yet the views between are fractional shifts, where
-    Lanczos-3 keeps the detail that Keys cubic loses (Lanczos-6 would keep more on this
-    smooth layer, but rings at occlusions, tests/test_guide.py); with two inputs there is no
-    leave-one-out at all."""
+def test_inputs_that_cannot_tell_leave_the_render_to_lanczos3_unless_they_are_one_translated_surface():
+    """With whole-pixel disparities every kernel renders the inputs from each other alike (no
+    evidence: no pixel counts), yet the views between are fractional shifts.  Where the
+    inputs are exact translations of each other (one layer, no occlusion) those views are
+    fractional translations of it, which Lanczos-6 interpolates best; where occlusions make
+    the inputs differ (a layered scene), Lanczos-3, which keeps the detail Keys cubic loses
+    and rings less at the edges; with two inputs there is no leave-one-out at all."""
     from lfcl.baselines import interpolation_errors
     from lfcl.synthetic import layer_views
 
     truth = layer_views(2.0, 3, 4, "broadband")[..., None]
     inputs, maps = truth[::4], np.full((3, *truth.shape[1:3]), 2.0)
     evidence = interpolation_errors(inputs, maps)
-    assert evidence.pixels == 0 and evidence.sampled > 0 and evidence.choice() == "lanczos3"
+    assert evidence.pixels == 0 and evidence.sampled > 0 and evidence.exact_translation()
+    assert evidence.choice() == "lanczos6"
     scores = {k: np.mean([psnr(v[:, 8:-8], t[:, 8:-8], 1.0) for v, t in zip(dibr(inputs, 4, maps, k), truth)
                           if not np.array_equal(v, t)]) for k in INTERPOLATIONS}
-    assert scores["lanczos3"] > scores["cubic"] + 1.0
+    assert scores["lanczos6"] > scores["lanczos3"] + 3.0 and scores["lanczos3"] > scores["cubic"] + 1.0
+    scene = make_scene(height=16, width=128, disparities=(0.0, 2.0), seed=4)  # whole pixels, occluded
+    layered, maps = scene.views(np.arange(3) * 1.0), np.stack([scene.disparity_map(p) for p in range(3)])
+    evidence = interpolation_errors(layered, maps)
+    assert evidence.pixels == 0 and not evidence.exact_translation() and evidence.choice() == "lanczos3"
     truth, inputs, maps = _row(n=2)
     assert choose_interpolation(inputs, maps) == "lanczos3"
     with pytest.raises(ValueError, match="interpolation must be one of cubic, lanczos3, lanczos6, got 'sinc'"):
