@@ -44,7 +44,8 @@ def pick(case: dict, margin: float) -> str:
     """What :meth:`SamplerEvidence.choice` picks from a case's stored evidence with another
     margin for Keys cubic (Lanczos-6's margin as in the library)."""
     errors = {k: case[f"loo_{k}"] for k in INTERPOLATIONS}
-    return SamplerEvidence(errors, case["pixels"], case["sampled"]).choice(margin)
+    return SamplerEvidence(errors, case["pixels"], case["sampled"], case.get("whole_error", 0.0),
+                           case.get("signal", 0.0)).choice(margin)
 
 
 def best_dibr(case: dict) -> float:
@@ -56,6 +57,7 @@ def evaluate(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: i
     evidence = interpolation_errors(inputs, maps)
     case = {"part": part, "case": label, "rate": rate, "choice": evidence.choice(),
             "pixels": evidence.pixels, "sampled": evidence.sampled,
+            "whole_error": evidence.whole_error, "signal": evidence.signal,
             **{f"loo_{k}": evidence.errors[k] for k in INTERPOLATIONS}}
     for kernel in INTERPOLATIONS:
         case[f"dibr_{kernel}"] = score(dibr(inputs, rate, maps, kernel), truth, rate)["psnr_mean"]
