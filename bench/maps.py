@@ -4,13 +4,20 @@ lfcl estimates the maps its render and the DIBR baselines use. The two-sided mat
 default since 2026-12-22) matches each view against both neighbours at once and checks the
 maps against each other; the pair matcher (before) matched each view against its right
 neighbour and checked by matching back. This bench renders every band through the maps of
-each: DIBR (the strongest of Keys cubic and Lanczos-3, two-view and with the outer views as
-``auto`` chooses) and lfcl's render alone (the guide's, no solve), and scores the left-out
-views: the 13 central bands of ``bench/tradeoff.py`` and, held out (the matcher was chosen on
-the central bands and Tower's rows), two off-centre bands of each shared row scene and every
-row and column of HCI Tower 4-D (``bench/sampler.py``'s cases).
+each: DIBR (the strongest of ``tradeoff.DIBR_VARIANTS``: Keys cubic, Lanczos-3 and Lanczos-6,
+two-view and with the outer views as ``auto`` chooses) and lfcl's render alone (the guide's,
+no solve), and scores the left-out views: the 13 central bands of ``bench/tradeoff.py`` and,
+held out (the matcher was chosen on the central bands and Tower's rows), two off-centre
+bands of each shared row scene and every row and column of HCI Tower 4-D
+(``bench/sampler.py``'s cases).
 
     python bench/maps.py                          # -> bench/out/maps.json (about 10 min here)
+    python bench/maps.py --against pair --out bench/out/maps_pair.json  # the matcher's first run
+
+The default matcher (equiangular sub-pixel fit since 2026-12-22) is scored against
+``--against``: ``two-sided-parabola`` (the same matcher with the parabola fit, the default)
+or ``pair`` (``bench/results/maps.json``: the two-sided matcher against the pair matcher,
+both as they were then).
 """
 
 from __future__ import annotations
@@ -45,29 +52,32 @@ def renders(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: in
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "out" / "maps.json")
+    ap.add_argument("--against", choices=[m for m in MATCHERS if m != MATCHERS[0]], default="two-sided-parabola",
+                    help="the matcher the default is scored against (default: %(default)s)")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
+    new, old = MATCHERS[0], args.against
     by_matcher = {}
-    for matcher in MATCHERS:
+    for matcher in (new, old):
         results = evaluate_bands(renders, matcher)
         if results is None:
             return 2
         by_matcher[matcher] = results
     cases = []
-    for two, pair in zip(by_matcher["two-sided"], by_matcher["pair"]):
-        case = {"part": two["part"], "case": two["case"], "rate": two["rate"]}
+    for now, before in zip(by_matcher[new], by_matcher[old]):
+        case = {"part": now["part"], "case": now["case"], "rate": now["rate"]}
         for what in ("dibr", "render"):
-            case[f"{what} two-sided"], case[f"{what} pair"] = two[what], pair[what]
+            case[f"{what} {new}"], case[f"{what} {old}"] = now[what], before[what]
         cases.append(case)
-        print(f"{case['part']:<8} {case['case']:<42} DIBR {case['dibr pair']:6.2f} -> {case['dibr two-sided']:6.2f}"
-              f" dB ({case['dibr two-sided'] - case['dibr pair']:+.2f}) | render {case['render pair']:6.2f} ->"
-              f" {case['render two-sided']:6.2f} ({case['render two-sided'] - case['render pair']:+.2f})", flush=True)
+        print(f"{case['part']:<8} {case['case']:<42} DIBR {case[f'dibr {old}']:6.2f} -> {case[f'dibr {new}']:6.2f}"
+              f" dB ({case[f'dibr {new}'] - case[f'dibr {old}']:+.2f}) | render {case[f'render {old}']:6.2f} ->"
+              f" {case[f'render {new}']:6.2f} ({case[f'render {new}'] - case[f'render {old}']:+.2f})", flush=True)
     summary = {}
     for part in ("central", "bands", "tower4d", "all"):
         rs = [c for c in cases if part in ("all", c["part"])]
         summary[part] = {"cases": len(rs)}
         for what in ("dibr", "render"):
-            gain = np.array([c[f"{what} two-sided"] - c[f"{what} pair"] for c in rs])
+            gain = np.array([c[f"{what} {new}"] - c[f"{what} {old}"] for c in rs])
             worst = rs[int(gain.argmin())]["case"]
             summary[part][what] = {"mean_gain_db": float(gain.mean()), "worst_db": float(gain.min()),
                                    "worst_case": worst, "best_db": float(gain.max()),

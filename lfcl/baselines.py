@@ -34,7 +34,7 @@ __all__ = ["blend", "dibr", "blend_grid", "dibr_grid", "warp_pair", "warp_view",
 # fractional shifts and is 0.01-0.32 dB stronger on the clean scenes of bench/tradeoff.py;
 # Keys cubic smooths a little and is 0.07-0.11 dB stronger on the Lytro scene; Lanczos-6
 # shifts a texture that the maps follow exactly 8-10 dB more faithfully (the disparity
-# sweep) but rings on real scenes' map errors, 0.01-0.34 dB below Lanczos-3 on 11 of the 13
+# sweep) but rings on real scenes' map errors, 0.01-0.27 dB below Lanczos-3 on 11 of the 13
 # cases (README "The render's interpolation"), so "auto" asks the inputs (choose_interpolation)
 INTERPOLATIONS = ("cubic", "lanczos3", "lanczos6")
 REFERENCE_SAMPLER = "lanczos3"  # what the render takes unless the inputs show another kernel clearly better

@@ -70,8 +70,9 @@ def test_propagated_constant_map_stays_constant():
 
 
 def test_sub_pixel_refinement_removes_pixel_locking():
-    """The parabola through SAD costs pulls fractional disparities toward whole pixels; the
-    Gauss-Newton refinement recovers them (one broadband layer, exact sub-pixel shifts)."""
+    """The parabola through SAD costs pulls fractional disparities toward whole pixels
+    (0.13-0.17 px here); the equiangular fit halves that (0.08-0.09 px) and the Gauss-Newton
+    refinement recovers them (one broadband layer, exact sub-pixel shifts)."""
     rng = np.random.default_rng(0)
     f = rng.uniform(0.01, 0.45, 40)
     ph = rng.uniform(0, 2 * np.pi, 40)
@@ -79,12 +80,16 @@ def test_sub_pixel_refinement_removes_pixel_locking():
     for d in (1.2, 2.33, 2.67):
         views = np.stack([0.5 + 0.02 * np.cos(2 * np.pi * f[:, None] * (x + i * d) + ph[:, None]).sum(0)
                           for i in range(3)])[:, None].repeat(8, axis=1)
+        parabola = disparity_maps(views, max_disparity=6, matcher="two-sided-parabola")
         plain = disparity_maps(views, max_disparity=6)
         refined = disparity_maps(views, max_disparity=6, refine=True)
         inner = (slice(None), slice(None), slice(12, -12))
-        assert abs(np.median(plain[inner]) - d) > 0.1  # locked toward the nearest whole pixel
+        locked = abs(np.median(parabola[inner]) - d)
+        assert locked > 0.1  # locked toward the nearest whole pixel
+        assert abs(np.median(plain[inner]) - d) < 0.6 * locked
         assert abs(np.median(refined[inner]) - d) < 0.02  # no bias left
-        assert np.median(np.abs(refined[inner] - d)) < 0.4 * np.median(np.abs(plain[inner] - d))
+        assert np.median(np.abs(refined[inner] - d)) < 0.4 * np.median(np.abs(parabola[inner] - d))
+        assert np.median(np.abs(refined[inner] - d)) < 0.65 * np.median(np.abs(plain[inner] - d))
 
 
 def test_dibr_closes_the_cracks_of_an_integer_disparity_at_half_way():
