@@ -1,7 +1,7 @@
 """Full parallax on HCI Tower 4-D: rows-then-columns against columns-then-rows and their mean,
 against bilinear blending and DIBR in the grid (inputs sampled with Keys cubic, Lanczos-3 and
 Lanczos-6, each also with the outer views where a pass's inputs choose them; each through
-lfcl's maps, through the same matcher with the parabola sub-pixel fit and through the pair
+lfcl's maps, through the same matcher with the equiangular sub-pixel fit and through the pair
 matcher's, lfcl's maps before 2026-12-22), from every 2nd
 view (5 x 5 -> 9 x 9) and every 4th (3 x 3 -> 9 x 9).
 
@@ -120,8 +120,9 @@ def main(argv=None) -> int:
         rows = [("bilinear blending", lambda inputs=inputs, step=step: blend_grid(inputs, (step, step)))]
         # DIBR with Keys cubic sampling (the floor) and Lanczos-3 (stronger on clean scenes), both
         # again with the outer views where each pass's inputs choose them (lfcl's render has them),
-        # through lfcl's maps and those before 2026-12-22 (the parabola fit, the pair matcher): lfcl meets the strongest
-        for matcher, maps_label in (("two-sided", ""), ("two-sided-parabola", ", parabola-fit maps"),
+        # through lfcl's maps, the equiangular fit's and the pair matcher's (before 2026-12-22):
+        # lfcl meets the strongest
+        for matcher, maps_label in (("two-sided", ""), ("two-sided-equiangular", ", equiangular maps"),
                                     ("pair", ", pair-matched maps")):
             for label, sampler, outer in DIBR_VARIANTS:
                 rows.append((f"{label} (rows, then columns{maps_label})",

@@ -12,12 +12,11 @@ bands of each shared row scene and every row and column of HCI Tower 4-D
 (``bench/sampler.py``'s cases).
 
     python bench/maps.py                          # -> bench/out/maps.json (about 10 min here)
-    python bench/maps.py --against pair --out bench/out/maps_pair.json  # the matcher's first run
+    python bench/maps.py --matcher two-sided-equiangular --against two-sided --out bench/out/maps_equi.json
 
-The default matcher (equiangular sub-pixel fit since 2026-12-22) is scored against
-``--against``: ``two-sided-parabola`` (the same matcher with the parabola fit, the default)
-or ``pair`` (``bench/results/maps.json``: the two-sided matcher against the pair matcher,
-both as they were then).
+``--matcher`` (default: lfcl's, ``two-sided``) is scored against ``--against`` (default:
+``pair``, ``bench/results/maps.json``); ``bench/results/maps_equi.json`` is the equiangular
+sub-pixel fit against the parabola (the second command).
 """
 
 from __future__ import annotations
@@ -52,11 +51,15 @@ def renders(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: in
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "out" / "maps.json")
-    ap.add_argument("--against", choices=[m for m in MATCHERS if m != MATCHERS[0]], default="two-sided-parabola",
-                    help="the matcher the default is scored against (default: %(default)s)")
+    ap.add_argument("--matcher", choices=MATCHERS, default=MATCHERS[0],
+                    help="the matcher scored (default: %(default)s)")
+    ap.add_argument("--against", choices=MATCHERS, default="pair",
+                    help="the matcher it is scored against (default: %(default)s)")
     args = ap.parse_args(argv)
+    if args.matcher == args.against:
+        ap.error(f"--matcher and --against are both {args.matcher}: give two different matchers")
     t0 = time.perf_counter()
-    new, old = MATCHERS[0], args.against
+    new, old = args.matcher, args.against
     by_matcher = {}
     for matcher in (new, old):
         results = evaluate_bands(renders, matcher)

@@ -65,10 +65,11 @@ ALL_CASES = ("synthetic:2,synthetic:4,lytro_2067_row05:2,lytro_2067_row05:4,hci_
 COLUMN_CASES = {"hci_tower_4d_column4": ("hci_tower_4d", 4)}
 LENSLET_SCENES = {"lytro_2067_row05"}  # decoded from a lenslet camera: the "lenslet" points and baselines run here
 LENSLET_BASELINES = ((False, "DIBR lenslet"), ("auto", "DIBR outer lenslet"))  # (dibr's outer, label)
-# the bench's per-pixel maps: lfcl's default matcher, the same with the parabola sub-pixel fit
-# (its maps before the equiangular fit) and the one-sided matcher before 2026-12-22
-# (lfcl.disparity.MATCHERS), all given to every DIBR so the strongest keeps any of them
-MAP_KINDS = {"estimated": "two-sided", "parabola-fit": "two-sided-parabola", "pair-matched": "pair"}
+# the bench's per-pixel maps: lfcl's default matcher, the same with the equiangular sub-pixel
+# fit (a stronger DIBR on real bands, not lfcl's default: README "The disparity maps") and the
+# one-sided matcher before 2026-12-22 (lfcl.disparity.MATCHERS), all given to every DIBR so
+# the strongest keeps any of them
+MAP_KINDS = {"estimated": "two-sided", "equiangular": "two-sided-equiangular", "pair-matched": "pair"}
 # the DIBR baselines (label, sampler, outer views): Keys cubic sampling (the floor, as in
 # 9919d92), Lanczos-3 (stronger on the clean scenes) and Lanczos-6 (since 2026-12-22: strongest
 # where the maps are exact), each again with the outer views where the inputs choose them
@@ -184,10 +185,10 @@ def band_maps(inputs: np.ndarray, rows: int, y0: int, disparity, matcher: str = 
 
 def load_case(name: str, rate: int, rows: int):
     """A band of ``rows`` image rows: truth (all views), disparity range (px between inputs),
-    and DIBR disparity maps of the inputs: {"estimated": ..., "parabola-fit": ...,
+    and DIBR disparity maps of the inputs: {"estimated": ..., "equiangular": ...,
     "pair-matched": ..., "ground truth": ...} ("estimated": lfcl's default, two-sided
-    matcher; "parabola-fit": the same with its sub-pixel fit before 2026-12-22's equiangular
-    one; "pair-matched": its one-sided matcher before 2026-12-22; the two kept so that no
+    matcher; "equiangular": the same with the equiangular sub-pixel fit, the stronger DIBR on
+    most real bands; "pair-matched": its one-sided matcher before 2026-12-22, so that no
     baseline loses what the old maps gave it; the truth where known)."""
     if name == "synthetic":
         scene = make_scene(height=rows, width=256, disparities=(0.0, 1.0, 2.0), seed=3)
@@ -343,9 +344,9 @@ def summary_table(rows_out: list[dict]) -> list[str]:
             "DIBR outer (pair-matched disparity)": "DIBR outer pair",
             "DIBR Lanczos-3 outer (pair-matched disparity)": "DIBR L3 outer pair"}
     for label, _, _ in DIBR_VARIANTS[:4]:
-        base[f"{label} (parabola-fit disparity)"] = label.replace("Lanczos-3", "L3") + " parab."
+        base[f"{label} (equiangular disparity)"] = label.replace("Lanczos-3", "L3") + " equi."
     for kind, short in (("estimated", "est."), ("ground truth", "GT"), ("pair-matched", "pair"),
-                        ("parabola-fit", "parab.")):
+                        ("equiangular", "equi.")):
         base[f"DIBR Lanczos-6 ({kind} disparity)"] = f"DIBR L6 {short}"
         base[f"DIBR Lanczos-6 outer ({kind} disparity)"] = f"DIBR L6 outer {short}"
     if any(r["point"].startswith("DIBR lenslet") for r in rows_out):

@@ -2,8 +2,7 @@
 
 HCI sign: positive disparity d means content at x in view i appears at x - d in view i + 1.
 The estimate is robust rather than exact: a window-based sub-pixel matcher (sum of absolute
-differences over a box, parabola fit around the best integer shift; the per-pixel maps use the
-equiangular fit) on textured pixels of
+differences over a box, parabola fit around the best integer shift) on textured pixels of
 a few neighbouring pairs that pass a left-right consistency check and agree with the match two views
 apart (2 d), whose low and high percentiles, widened by a margin, give the
 range.  The frame only needs the range to be covered, so erring wide costs a little speed,
@@ -136,10 +135,12 @@ def refine_disparity(a: np.ndarray, b: np.ndarray, d: np.ndarray, radius: int = 
     return d
 
 
-# "two-sided" (the default) with the equiangular sub-pixel fit; "two-sided-parabola" the same
-# matcher with the parabola fit (its maps until the equiangular fit, 2026-12-22) and "pair" the
+# "two-sided" (the default) with the parabola sub-pixel fit; "two-sided-equiangular" the same
+# matcher with the equiangular fit (less pixel locking between whole pixels, DIBR +0.06 dB on
+# 67 real bands, but biased where a match is exact: lfcl itself gains nothing, the disparity
+# sweep's whole-pixel points lose 4-8 dB; README "The disparity maps") and "pair" the
 # one-sided matcher before it, both kept to reproduce earlier figures (README "The disparity maps")
-MATCHERS = ("two-sided", "two-sided-parabola", "pair")
+MATCHERS = ("two-sided", "two-sided-equiangular", "pair")
 # the two-sided matcher trusts a match only within 1 px of the median of the raw map over a
 # (2 r + 1)^2 window: a few confident outliers (0.1 % of Amethyst x8's middle view) otherwise
 # become the "background" the row fill spreads (4 % of its maps beyond the pair matcher's 1st
@@ -182,11 +183,12 @@ def _two_sided_costs(gray: np.ndarray, i: int, shifts: np.ndarray, radius: int) 
 def _subpixel_minimum(costs: np.ndarray, shifts: np.ndarray, fit: str = "parabola") -> tuple[np.ndarray, np.ndarray]:
     """The best shift per pixel, refined through its two neighbours' costs, and whether the
     best is inside the searched range (not at a bound).  ``fit="parabola"``: the parabola
-    through the three costs (the pair matcher's, and the two-sided one's before the
-    equiangular fit); ``"equiangular"``: two lines of equal and opposite slope, the steeper
-    side's, through them, the sub-pixel estimator that fits SAD's V-shaped cost (Shimizu and
-    Okutomi 2005): one broadband layer 2.33 px apart comes out at 2.25 px, not the parabola's
-    2.16 (pixel locking; README "The disparity maps")."""
+    through the three costs (the default); ``"equiangular"``: two lines of equal and opposite
+    slope, the steeper side's, through them, the sub-pixel estimator that fits SAD's V-shaped
+    cost (Shimizu and Okutomi 2005): one broadband layer 2.33 px apart comes out at 2.25 px,
+    not the parabola's 2.16 (pixel locking), but where the best shift matches exactly (cost 0)
+    and the two sides' costs differ it moves further off it than the parabola (README "The
+    disparity maps")."""
     best = np.argmin(costs, axis=0)
     inner = np.clip(best, 1, len(shifts) - 2)
     c0 = np.take_along_axis(costs, (inner - 1)[None], 0)[0]
@@ -273,7 +275,7 @@ def _pair_maps(gray: np.ndarray, search: int, radius: int, refine: bool) -> np.n
     return maps
 
 
-def _two_sided_maps(gray: np.ndarray, search: int, radius: int, refine: bool, fit: str = "equiangular") -> np.ndarray:
+def _two_sided_maps(gray: np.ndarray, search: int, radius: int, refine: bool, fit: str = "parabola") -> np.ndarray:
     n = len(gray)
     shifts = np.arange(-search, search + 1)
     raw = np.empty(gray.shape, dtype=np.float64)
@@ -303,8 +305,8 @@ def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radiu
     once (:func:`_two_sided_costs`), the maps are checked against each other (a view's
     disparity must land on a pixel of its neighbour with the same disparity, within 1 px)
     and against their local median (``OUTLIER_RADIUS``); the best whole shift is refined by
-    the equiangular fit (``"two-sided-parabola"``: by the parabola, the maps before
-    2026-12-22's equiangular fit).
+    the parabola (``"two-sided-equiangular"``: by the equiangular fit, a stronger DIBR on real
+    bands that lfcl does not gain from; the benches' baselines use it).
     Against the one-sided ``"pair"`` matcher (each view against its right neighbour, checked
     by matching back; lfcl's maps before 2026-12-22, kept to reproduce earlier figures) it
     lifts DIBR by up to 2.3 dB where one neighbour alone leaves the match ambiguous over a
@@ -323,7 +325,7 @@ def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radiu
     search = int(max_disparity) if max_disparity else int(min(48, max(4, w // 8)))
     if matcher == "pair":
         return _pair_maps(gray, search, radius, refine)
-    fit = "parabola" if matcher == "two-sided-parabola" else "equiangular"
+    fit = "equiangular" if matcher == "two-sided-equiangular" else "parabola"
     return _two_sided_maps(gray, search, radius, refine, fit)
 
 

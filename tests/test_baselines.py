@@ -80,16 +80,29 @@ def test_sub_pixel_refinement_removes_pixel_locking():
     for d in (1.2, 2.33, 2.67):
         views = np.stack([0.5 + 0.02 * np.cos(2 * np.pi * f[:, None] * (x + i * d) + ph[:, None]).sum(0)
                           for i in range(3)])[:, None].repeat(8, axis=1)
-        parabola = disparity_maps(views, max_disparity=6, matcher="two-sided-parabola")
         plain = disparity_maps(views, max_disparity=6)
+        equiangular = disparity_maps(views, max_disparity=6, matcher="two-sided-equiangular")
         refined = disparity_maps(views, max_disparity=6, refine=True)
         inner = (slice(None), slice(None), slice(12, -12))
-        locked = abs(np.median(parabola[inner]) - d)
+        locked = abs(np.median(plain[inner]) - d)
         assert locked > 0.1  # locked toward the nearest whole pixel
-        assert abs(np.median(plain[inner]) - d) < 0.6 * locked
+        assert abs(np.median(equiangular[inner]) - d) < 0.6 * locked
         assert abs(np.median(refined[inner]) - d) < 0.02  # no bias left
-        assert np.median(np.abs(refined[inner] - d)) < 0.4 * np.median(np.abs(parabola[inner] - d))
-        assert np.median(np.abs(refined[inner] - d)) < 0.65 * np.median(np.abs(plain[inner] - d))
+        assert np.median(np.abs(refined[inner] - d)) < 0.4 * np.median(np.abs(plain[inner] - d))
+
+
+def test_the_equiangular_fit_moves_an_exact_whole_pixel_match_further_than_the_parabola():
+    """Where the best whole shift matches exactly (cost 0) the two sides' costs still differ
+    with the texture, and the equiangular fit's offset 0.5 (c0 - c2) / max(c0, c2) is larger
+    than the parabola's 0.5 (c0 - c2) / (c0 + c2): why the disparity sweep's whole-pixel points
+    lose 4-8 dB through its maps and it is not the default."""
+    rng = np.random.default_rng(1)
+    texture = rng.random(400)
+    views = np.stack([texture[40 - 2 * i: 360 - 2 * i] for i in range(3)])[:, None].repeat(8, axis=1)
+    inner = (slice(None), slice(None), slice(12, -12))
+    errors = {m: np.abs(disparity_maps(views, max_disparity=6, matcher=m)[inner] + 2.0).mean()  # HCI sign: -2
+              for m in ("two-sided", "two-sided-equiangular")}
+    assert errors["two-sided-equiangular"] > 1.4 * errors["two-sided"], errors  # 0.031 against 0.017 px
 
 
 def test_dibr_closes_the_cracks_of_an_integer_disparity_at_half_way():
