@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from tradeoff import DIBR_VARIANTS  # noqa: E402
+from tradeoff import DIBR_VARIANTS, MAP_KINDS  # noqa: E402
 
 from lfcl.baselines import INTERPOLATIONS, blend_grid, dibr_grid  # noqa: E402
 from lfcl.grid import mean_of_orders, reconstruct_grid_with_info  # noqa: E402
@@ -118,12 +118,10 @@ def main(argv=None) -> int:
         print(f"every {step}: {inputs.shape[0]}x{inputs.shape[1]} -> 9x9, disparity {rng[0]:+.1f}..{rng[1]:+.1f}",
               flush=True)
         rows = [("bilinear blending", lambda inputs=inputs, step=step: blend_grid(inputs, (step, step)))]
-        # DIBR with Keys cubic sampling (the floor) and Lanczos-3 (stronger on clean scenes), both
-        # again with the outer views where each pass's inputs choose them (lfcl's render has them),
-        # through lfcl's maps, the equiangular fit's and the pair matcher's (before 2026-12-22):
-        # lfcl meets the strongest
-        for matcher, maps_label in (("two-sided", ""), ("two-sided-equiangular", ", equiangular maps"),
-                                    ("pair", ", pair-matched maps")):
+        # every DIBR of bench/tradeoff.py (DIBR_VARIANTS) through each of its maps (MAP_KINDS:
+        # lfcl's, the equiangular fit's, the pair matcher's): lfcl meets the strongest
+        for kind, matcher in MAP_KINDS.items():
+            maps_label = "" if kind == "estimated" else f", {kind} maps"
             for label, sampler, outer in DIBR_VARIANTS:
                 rows.append((f"{label} (rows, then columns{maps_label})",
                              lambda inputs=inputs, step=step, search=search, sampler=sampler, outer=outer,

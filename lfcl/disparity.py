@@ -138,8 +138,8 @@ def refine_disparity(a: np.ndarray, b: np.ndarray, d: np.ndarray, radius: int = 
 # "two-sided" (the default) with the parabola sub-pixel fit; "two-sided-equiangular" the same
 # matcher with the equiangular fit (less pixel locking between whole pixels, DIBR +0.06 dB on
 # 67 real bands, but biased where a match is exact: lfcl itself gains nothing, the disparity
-# sweep's whole-pixel points lose 4-8 dB; README "The disparity maps") and "pair" the
-# one-sided matcher before it, both kept to reproduce earlier figures (README "The disparity maps")
+# sweep's whole-pixel points lose 4-8 dB) and "pair" the one-sided matcher before it, both
+# kept to reproduce earlier figures (README "The disparity maps")
 MATCHERS = ("two-sided", "two-sided-equiangular", "pair")
 # the two-sided matcher trusts a match only within 1 px of the median of the raw map over a
 # (2 r + 1)^2 window: a few confident outliers (0.1 % of Amethyst x8's middle view) otherwise
