@@ -1,8 +1,8 @@
 """Full parallax on HCI Tower 4-D: rows-then-columns against columns-then-rows and their mean,
 against bilinear blending and DIBR in the grid (inputs sampled with Keys cubic, Lanczos-3 and
 Lanczos-6, each also with the outer views where a pass's inputs choose them; each through
-lfcl's maps, through the same matcher with the equiangular sub-pixel fit and through the pair
-matcher's, lfcl's maps before 2026-12-22), from every 2nd
+lfcl's maps, through the same matcher with the parabola and with the equiangular sub-pixel fit
+alone and through the pair matcher's, lfcl's maps before 2026-12-22), from every 2nd
 view (5 x 5 -> 9 x 9) and every 4th (3 x 3 -> 9 x 9).
 
 A central window of the views (``--window``, default 96 x 96 px) keeps a run within the hour
@@ -119,7 +119,7 @@ def main(argv=None) -> int:
               flush=True)
         rows = [("bilinear blending", lambda inputs=inputs, step=step: blend_grid(inputs, (step, step)))]
         # every DIBR of bench/tradeoff.py (DIBR_VARIANTS) through each of its maps (MAP_KINDS:
-        # lfcl's, the equiangular fit's, the pair matcher's): lfcl meets the strongest
+        # lfcl's, the parabola fit's, the equiangular fit's, the pair matcher's): lfcl meets the strongest
         for kind, matcher in MAP_KINDS.items():
             maps_label = "" if kind == "estimated" else f", {kind} maps"
             for label, sampler, outer in DIBR_VARIANTS:

@@ -12,11 +12,13 @@ bands of each shared row scene and every row and column of HCI Tower 4-D
 (``bench/sampler.py``'s cases).
 
     python bench/maps.py                          # -> bench/out/maps.json (about 10 min here)
-    python bench/maps.py --matcher two-sided-equiangular --against two-sided --out bench/out/maps_equi.json
+    python bench/maps.py --matcher two-sided-equiangular --against two-sided-parabola --out bench/out/maps_equi.json
+    python bench/maps.py --matcher two-sided --against two-sided-parabola --out bench/out/maps_hybrid.json
 
 ``--matcher`` (default: lfcl's, ``two-sided``) is scored against ``--against`` (default:
-``pair``, ``bench/results/maps.json``); ``bench/results/maps_equi.json`` is the equiangular
-sub-pixel fit against the parabola (the second command).
+``pair``; ``bench/results/maps.json`` is the parabola fit's maps, lfcl's then, against it);
+``bench/results/maps_equi.json`` is the equiangular sub-pixel fit against the parabola and
+``maps_hybrid.json`` the hybrid fit, lfcl's default since, against it (the last two commands).
 """
 
 from __future__ import annotations

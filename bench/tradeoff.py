@@ -65,11 +65,15 @@ ALL_CASES = ("synthetic:2,synthetic:4,lytro_2067_row05:2,lytro_2067_row05:4,hci_
 COLUMN_CASES = {"hci_tower_4d_column4": ("hci_tower_4d", 4)}
 LENSLET_SCENES = {"lytro_2067_row05"}  # decoded from a lenslet camera: the "lenslet" points and baselines run here
 LENSLET_BASELINES = ((False, "DIBR lenslet"), ("auto", "DIBR outer lenslet"))  # (dibr's outer, label)
-# the bench's per-pixel maps: lfcl's default matcher, the same with the equiangular sub-pixel
-# fit (a stronger DIBR on real bands, not lfcl's default: README "The disparity maps") and the
-# one-sided matcher before 2026-12-22 (lfcl.disparity.MATCHERS), all given to every DIBR so
-# the strongest keeps any of them
-MAP_KINDS = {"estimated": "two-sided", "equiangular": "two-sided-equiangular", "pair-matched": "pair"}
+# the bench's per-pixel maps: lfcl's default matcher (the hybrid sub-pixel fit), the same
+# with the parabola fit alone (lfcl's maps before 2026-12-22's hybrid) and with the
+# equiangular fit alone (README "The disparity maps"), and the one-sided matcher before
+# 2026-12-22 (lfcl.disparity.MATCHERS), all given to every DIBR so the strongest keeps any of them
+MAP_KINDS = {"estimated": "two-sided", "parabola": "two-sided-parabola", "equiangular": "two-sided-equiangular",
+             "pair-matched": "pair"}
+# the summary table's short names of the maps (and of Backgammon's true ones)
+MAP_SHORT = {"estimated": "est.", "ground truth": "GT", "parabola": "par.", "equiangular": "equi.",
+             "pair-matched": "pair"}
 # the DIBR baselines (label, sampler, outer views): Keys cubic sampling (the floor, as in
 # 9919d92), Lanczos-3 (stronger on the clean scenes) and Lanczos-6 (since 2026-12-22: strongest
 # where the maps are exact), each again with the outer views where the inputs choose them
@@ -331,27 +335,15 @@ COLOURS = {"linear blending": "C3", "DIBR (estimated disparity)": "C1", "DIBR (g
 
 def summary_table(rows_out: list[dict]) -> list[str]:
     """One line per case: baselines (PSNR mean / min) and presets (PSNR mean / min, seconds)."""
-    base = {"linear blending": "blend", "DIBR (estimated disparity)": "DIBR est.",
-            "DIBR Lanczos-3 (estimated disparity)": "DIBR L3 est.", "DIBR (ground truth disparity)": "DIBR GT",
-            "DIBR Lanczos-3 (ground truth disparity)": "DIBR L3 GT",
-            "DIBR outer (estimated disparity)": "DIBR outer est.",
-            "DIBR Lanczos-3 outer (estimated disparity)": "DIBR L3 outer est.",
-            "DIBR outer (ground truth disparity)": "DIBR outer GT",
-            "DIBR Lanczos-3 outer (ground truth disparity)": "DIBR L3 outer GT",
-            "DIBR unshifted (estimated disparity)": "DIBR unshifted est.",
-            "DIBR unshifted (ground truth disparity)": "DIBR unshifted GT",
-            "DIBR (pair-matched disparity)": "DIBR pair", "DIBR Lanczos-3 (pair-matched disparity)": "DIBR L3 pair",
-            "DIBR outer (pair-matched disparity)": "DIBR outer pair",
-            "DIBR Lanczos-3 outer (pair-matched disparity)": "DIBR L3 outer pair"}
-    for label, _, _ in DIBR_VARIANTS[:4]:
-        base[f"{label} (equiangular disparity)"] = label.replace("Lanczos-3", "L3") + " equi."
-    for kind, short in (("estimated", "est."), ("ground truth", "GT"), ("pair-matched", "pair"),
-                        ("equiangular", "equi.")):
-        base[f"DIBR Lanczos-6 ({kind} disparity)"] = f"DIBR L6 {short}"
-        base[f"DIBR Lanczos-6 outer ({kind} disparity)"] = f"DIBR L6 outer {short}"
-    if any(r["point"].startswith("DIBR lenslet") for r in rows_out):
-        base["DIBR lenslet (estimated disparity)"] = "DIBR lenslet"
-        base["DIBR outer lenslet (estimated disparity)"] = "DIBR outer lenslet"
+    base = {"linear blending": "blend"}
+    for kind in dict.fromkeys(("estimated", "ground truth", *MAP_KINDS)):  # every DIBR through each maps
+        for label in [v[0] for v in DIBR_VARIANTS] + ["DIBR unshifted"]:
+            short = label.replace("Lanczos-3", "L3").replace("Lanczos-6", "L6")
+            base[f"{label} ({kind} disparity)"] = f"{short} {MAP_SHORT[kind]}"
+    for label, _ in LENSLET_BASELINES:
+        base[f"{label} (estimated disparity)"] = label
+    present = {r["point"] for r in rows_out}
+    base = {point: short for point, short in base.items() if point in present}  # the columns this run has
     base_cols = list(base)
     preset_cols = list(dict.fromkeys(r["point"] for r in rows_out if r["device"] != "host"))
     # the strongest baseline a user has with estimated maps: blending or any DIBR, through

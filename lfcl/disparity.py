@@ -135,12 +135,20 @@ def refine_disparity(a: np.ndarray, b: np.ndarray, d: np.ndarray, radius: int = 
     return d
 
 
-# "two-sided" (the default) with the parabola sub-pixel fit; "two-sided-equiangular" the same
-# matcher with the equiangular fit (less pixel locking between whole pixels, DIBR +0.06 dB on
-# 67 real bands, but biased where a match is exact: lfcl itself gains nothing, the disparity
-# sweep's whole-pixel points lose 4-8 dB) and "pair" the one-sided matcher before it, both
-# kept to reproduce earlier figures (README "The disparity maps")
-MATCHERS = ("two-sided", "two-sided-equiangular", "pair")
+# "two-sided" (the default) with the hybrid sub-pixel fit (the parabola where a match is near
+# exact, the equiangular fit where its cost says the shift falls between whole pixels: since
+# 2026-12-22, DIBR +0.06 dB on 67 real bands and the disparity sweep's whole-pixel points
+# kept); "two-sided-parabola" and "two-sided-equiangular" the same matcher with one fit alone
+# (the parabola locks fractional shifts toward whole pixels, the equiangular fit moves exact
+# matches further off) and "pair" the one-sided matcher before it, all kept to reproduce
+# earlier figures and as the benches' baselines (README "The disparity maps")
+MATCHERS = ("two-sided", "two-sided-parabola", "two-sided-equiangular", "pair")
+# the hybrid fit's cost ratio c1 / max(c0, c2) at and above which it takes the equiangular
+# offset alone (below it a linear mix toward the parabola): SAD's ideal V with the true shift
+# delta px off the best whole one has ratio |delta| / (1 + |delta|), 0.2 at delta = 1/4, and
+# an exact match has 0; 0.1 and 0.2 give the same bias on tests/test_baselines.py's layer,
+# 0.34 (the V at delta = 1/2) a larger one (README "The disparity maps")
+HYBRID_EXACT = 0.2
 # the two-sided matcher trusts a match only within 1 px of the median of the raw map over a
 # (2 r + 1)^2 window: a few confident outliers (0.1 % of Amethyst x8's middle view) otherwise
 # become the "background" the row fill spreads (4 % of its maps beyond the pair matcher's 1st
@@ -180,26 +188,38 @@ def _two_sided_costs(gray: np.ndarray, i: int, shifts: np.ndarray, radius: int) 
     return total
 
 
-def _subpixel_minimum(costs: np.ndarray, shifts: np.ndarray, fit: str = "parabola") -> tuple[np.ndarray, np.ndarray]:
+def _subpixel_minimum(costs: np.ndarray, shifts: np.ndarray, fit: str = "hybrid") -> tuple[np.ndarray, np.ndarray]:
     """The best shift per pixel, refined through its two neighbours' costs, and whether the
     best is inside the searched range (not at a bound).  ``fit="parabola"``: the parabola
-    through the three costs (the default); ``"equiangular"``: two lines of equal and opposite
-    slope, the steeper side's, through them, the sub-pixel estimator that fits SAD's V-shaped
-    cost (Shimizu and Okutomi 2005): one broadband layer 2.33 px apart comes out at 2.25 px,
-    not the parabola's 2.16 (pixel locking), but where the best shift matches exactly (cost 0)
-    and the two sides' costs differ it moves further off it than the parabola (README "The
-    disparity maps")."""
+    through the three costs; ``"equiangular"``: two lines of equal and opposite slope, the
+    steeper side's, through them, the sub-pixel estimator that fits SAD's V-shaped cost
+    (Shimizu and Okutomi 2005): one broadband layer 2.33 px apart comes out at 2.25 px, not
+    the parabola's 2.16 (pixel locking), but where the best shift matches exactly (cost 0)
+    and the two sides' costs differ it moves further off it than the parabola; ``"hybrid"``
+    (the default): the parabola's offset where the best cost is 0 against the higher
+    neighbour's, the equiangular one from ``HYBRID_EXACT`` of it, linearly between, so both
+    cases get the better of the two (README "The disparity maps")."""
     best = np.argmin(costs, axis=0)
     inner = np.clip(best, 1, len(shifts) - 2)
     c0 = np.take_along_axis(costs, (inner - 1)[None], 0)[0]
     c1 = np.take_along_axis(costs, inner[None], 0)[0]
     c2 = np.take_along_axis(costs, (inner + 1)[None], 0)[0]
-    if fit == "equiangular":
-        denom = np.maximum(c0, c2) - c1  # a V of slope denom: its vertex 0.5 (c0 - c2) / denom from the best
-    else:
-        denom = c0 - 2 * c1 + c2
-    offset = np.where(denom > 1e-12, 0.5 * (c0 - c2) / np.maximum(denom, 1e-12), 0.0)
+    higher = np.maximum(c0, c2)
+    parabola = _vertex_offset(c0, c2, c0 - 2 * c1 + c2)
+    equiangular = _vertex_offset(c0, c2, higher - c1)  # a V of slope higher - c1 through the three
+    if fit == "parabola":
+        offset = parabola
+    elif fit == "equiangular":
+        offset = equiangular
+    else:  # "hybrid": the parabola where the match is near exact, the V where its cost says it falls between
+        weight = np.clip(c1 / np.maximum(higher, 1e-12) / HYBRID_EXACT, 0.0, 1.0)
+        offset = weight * equiangular + (1.0 - weight) * parabola
     return shifts[inner] + np.clip(offset, -0.5, 0.5), (best > 0) & (best < len(shifts) - 1)
+
+
+def _vertex_offset(c0: np.ndarray, c2: np.ndarray, curvature: np.ndarray) -> np.ndarray:
+    """0.5 (c0 - c2) / curvature, the vertex's offset from the best shift; 0 where flat."""
+    return np.where(curvature > 1e-12, 0.5 * (c0 - c2) / np.maximum(curvature, 1e-12), 0.0)
 
 
 def _textured(a: np.ndarray, radius: int, search: int) -> np.ndarray:
@@ -275,7 +295,7 @@ def _pair_maps(gray: np.ndarray, search: int, radius: int, refine: bool) -> np.n
     return maps
 
 
-def _two_sided_maps(gray: np.ndarray, search: int, radius: int, refine: bool, fit: str = "parabola") -> np.ndarray:
+def _two_sided_maps(gray: np.ndarray, search: int, radius: int, refine: bool, fit: str = "hybrid") -> np.ndarray:
     n = len(gray)
     shifts = np.arange(-search, search + 1)
     raw = np.empty(gray.shape, dtype=np.float64)
@@ -305,8 +325,8 @@ def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radiu
     once (:func:`_two_sided_costs`), the maps are checked against each other (a view's
     disparity must land on a pixel of its neighbour with the same disparity, within 1 px)
     and against their local median (``OUTLIER_RADIUS``); the best whole shift is refined by
-    the parabola (``"two-sided-equiangular"``: by the equiangular fit, a stronger DIBR on real
-    bands that lfcl does not gain from; the benches' baselines use it).
+    the hybrid fit (:func:`_subpixel_minimum`; ``"two-sided-parabola"`` and
+    ``"two-sided-equiangular"``: by one fit alone, lfcl's maps before and a baseline).
     Against the one-sided ``"pair"`` matcher (each view against its right neighbour, checked
     by matching back; lfcl's maps before 2026-12-22, kept to reproduce earlier figures) it
     lifts DIBR by up to 2.3 dB where one neighbour alone leaves the match ambiguous over a
@@ -325,7 +345,7 @@ def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radiu
     search = int(max_disparity) if max_disparity else int(min(48, max(4, w // 8)))
     if matcher == "pair":
         return _pair_maps(gray, search, radius, refine)
-    fit = "equiangular" if matcher == "two-sided-equiangular" else "parabola"
+    fit = matcher.removeprefix("two-sided-") if matcher != "two-sided" else "hybrid"
     return _two_sided_maps(gray, search, radius, refine, fit)
 
 

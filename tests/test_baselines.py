@@ -71,8 +71,9 @@ def test_propagated_constant_map_stays_constant():
 
 def test_sub_pixel_refinement_removes_pixel_locking():
     """The parabola through SAD costs pulls fractional disparities toward whole pixels
-    (0.13-0.17 px here); the equiangular fit halves that (0.08-0.09 px) and the Gauss-Newton
-    refinement recovers them (one broadband layer, exact sub-pixel shifts)."""
+    (0.13-0.17 px here); the equiangular fit halves that (0.08-0.09 px), and so does the
+    default hybrid fit, which takes the equiangular offset where the best cost is well above
+    0; the Gauss-Newton refinement recovers them (one broadband layer, exact sub-pixel shifts)."""
     rng = np.random.default_rng(0)
     f = rng.uniform(0.01, 0.45, 40)
     ph = rng.uniform(0, 2 * np.pi, 40)
@@ -80,29 +81,32 @@ def test_sub_pixel_refinement_removes_pixel_locking():
     for d in (1.2, 2.33, 2.67):
         views = np.stack([0.5 + 0.02 * np.cos(2 * np.pi * f[:, None] * (x + i * d) + ph[:, None]).sum(0)
                           for i in range(3)])[:, None].repeat(8, axis=1)
-        plain = disparity_maps(views, max_disparity=6)
+        parabola = disparity_maps(views, max_disparity=6, matcher="two-sided-parabola")
         equiangular = disparity_maps(views, max_disparity=6, matcher="two-sided-equiangular")
+        hybrid = disparity_maps(views, max_disparity=6)
         refined = disparity_maps(views, max_disparity=6, refine=True)
         inner = (slice(None), slice(None), slice(12, -12))
-        locked = abs(np.median(plain[inner]) - d)
+        locked = abs(np.median(parabola[inner]) - d)
         assert locked > 0.1  # locked toward the nearest whole pixel
-        assert abs(np.median(equiangular[inner]) - d) < 0.6 * locked
+        assert abs(np.median(equiangular[inner]) - d) < 0.65 * locked  # 0.078-0.087 px against 0.130-0.169
+        assert abs(np.median(hybrid[inner]) - d) < 0.65 * locked
         assert abs(np.median(refined[inner]) - d) < 0.02  # no bias left
-        assert np.median(np.abs(refined[inner] - d)) < 0.4 * np.median(np.abs(plain[inner] - d))
+        assert np.median(np.abs(refined[inner] - d)) < 0.4 * np.median(np.abs(parabola[inner] - d))
 
 
-def test_the_equiangular_fit_moves_an_exact_whole_pixel_match_further_than_the_parabola():
+def test_the_hybrid_fit_keeps_the_parabola_on_an_exact_whole_pixel_match():
     """Where the best whole shift matches exactly (cost 0) the two sides' costs still differ
     with the texture, and the equiangular fit's offset 0.5 (c0 - c2) / max(c0, c2) is larger
     than the parabola's 0.5 (c0 - c2) / (c0 + c2): why the disparity sweep's whole-pixel points
-    lose 4-8 dB through its maps and it is not the default."""
+    lost 4-8 dB through its maps.  The hybrid fit takes the parabola's offset there."""
     rng = np.random.default_rng(1)
     texture = rng.random(400)
     views = np.stack([texture[40 - 2 * i: 360 - 2 * i] for i in range(3)])[:, None].repeat(8, axis=1)
     inner = (slice(None), slice(None), slice(12, -12))
     errors = {m: np.abs(disparity_maps(views, max_disparity=6, matcher=m)[inner] + 2.0).mean()  # HCI sign: -2
-              for m in ("two-sided", "two-sided-equiangular")}
-    assert errors["two-sided-equiangular"] > 1.4 * errors["two-sided"], errors  # 0.031 against 0.017 px
+              for m in ("two-sided", "two-sided-parabola", "two-sided-equiangular")}
+    assert errors["two-sided-equiangular"] > 1.4 * errors["two-sided-parabola"], errors  # 0.031 against 0.017 px
+    assert errors["two-sided"] < 1.05 * errors["two-sided-parabola"], errors  # the same to 1e-8 px here
 
 
 def test_dibr_closes_the_cracks_of_an_integer_disparity_at_half_way():

@@ -84,8 +84,9 @@ def test_the_two_sided_maps_pass_a_view_and_its_neighbour_check_at_the_ends():
 
 
 def test_an_unknown_matcher_is_refused():
-    assert MATCHERS == ("two-sided", "two-sided-equiangular", "pair")
-    with pytest.raises(ValueError, match="matcher must be one of two-sided, two-sided-equiangular, pair"):
+    assert MATCHERS == ("two-sided", "two-sided-parabola", "two-sided-equiangular", "pair")
+    with pytest.raises(ValueError, match="matcher must be one of two-sided, two-sided-parabola, two-sided-equiangular, "
+                                         "pair"):
         disparity_maps(np.zeros((2, 4, 8)), max_disparity=2, matcher="sgm")
 
 
