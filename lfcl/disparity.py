@@ -43,7 +43,8 @@ def match_disparity(a: np.ndarray, b: np.ndarray, search: int, radius: int = 4):
     is textured (:func:`_textured`) and its best shift is not at the search bound.
     """
     shifts = np.arange(-search, search + 1)
-    disparity, interior = _subpixel_minimum(_shift_costs(a, b, 1, shifts, radius), shifts)
+    # the parabola: the pair matcher and the range estimate keep the fit they were measured with
+    disparity, interior = _subpixel_minimum(_shift_costs(a, b, 1, shifts, radius), shifts, "parabola")
     return disparity, interior & _textured(a, radius, search)
 
 
@@ -188,7 +189,7 @@ def _two_sided_costs(gray: np.ndarray, i: int, shifts: np.ndarray, radius: int) 
     return total
 
 
-def _subpixel_minimum(costs: np.ndarray, shifts: np.ndarray, fit: str = "hybrid") -> tuple[np.ndarray, np.ndarray]:
+def _subpixel_minimum(costs: np.ndarray, shifts: np.ndarray, fit: str) -> tuple[np.ndarray, np.ndarray]:
     """The best shift per pixel, refined through its two neighbours' costs, and whether the
     best is inside the searched range (not at a bound).  ``fit="parabola"``: the parabola
     through the three costs; ``"equiangular"``: two lines of equal and opposite slope, the
@@ -295,7 +296,7 @@ def _pair_maps(gray: np.ndarray, search: int, radius: int, refine: bool) -> np.n
     return maps
 
 
-def _two_sided_maps(gray: np.ndarray, search: int, radius: int, refine: bool, fit: str = "hybrid") -> np.ndarray:
+def _two_sided_maps(gray: np.ndarray, search: int, radius: int, refine: bool, fit: str) -> np.ndarray:
     n = len(gray)
     shifts = np.arange(-search, search + 1)
     raw = np.empty(gray.shape, dtype=np.float64)

@@ -109,6 +109,26 @@ def test_the_hybrid_fit_keeps_the_parabola_on_an_exact_whole_pixel_match():
     assert errors["two-sided"] < 1.05 * errors["two-sided-parabola"], errors  # the same to 1e-8 px here
 
 
+def test_only_the_default_matcher_takes_the_hybrid_fit(monkeypatch):
+    """The pair matcher, the parabola-fit matcher and the range estimate keep the parabola
+    (their stored figures stay reproducible): moving the hybrid fit's threshold moves the
+    default maps only."""
+    import lfcl.disparity as disparity
+
+    scene = make_scene(height=24, width=128, disparities=(1.3, 2.6), seed=3)
+    views = scene.views(np.arange(4))
+    before = {m: disparity_maps(views, max_disparity=6, matcher=m) for m in disparity.MATCHERS}
+    ranges = disparity.estimate_disparity(views)
+    monkeypatch.setattr(disparity, "HYBRID_EXACT", 1.0)
+    for m in disparity.MATCHERS:
+        after = disparity_maps(views, max_disparity=6, matcher=m)
+        if m == "two-sided":
+            assert np.abs(after - before[m]).max() > 1e-3
+        else:
+            np.testing.assert_array_equal(after, before[m])
+    assert disparity.estimate_disparity(views) == ranges
+
+
 def test_dibr_closes_the_cracks_of_an_integer_disparity_at_half_way():
     """At t = 1/2 every pixel of a plane with disparity 1 lands on x - 1/2, and rounding puts
     pairs of them on one target: before cracks were closed, every other novel pixel was a
