@@ -12,7 +12,9 @@ Variants, all through lfcl.reconstruct with the range 0 .. D given:
 * "guided (default)": the default, disparity-guided solve;
 * "guided, Lanczos-3 render": the same with the render's sampler fixed to Lanczos-3 (what
   ``auto`` picked at every point before Lanczos-6 joined the choice, 2026-12-22);
-* "guided, refined maps": the same with the sub-pixel refinement of its disparity maps.
+* "guided, refined maps": the same with the sub-pixel refinement of its disparity maps;
+* "guided, parabola maps": the same with the maps' parabola sub-pixel fit (the default's maps
+  before the hybrid fit, 2026-12-22).
 
     python bench/slopes.py                     # D = 4, 8, 16, 32; both textures
     python bench/slopes.py --steps 8 --dense 4,8 --textures broadband
@@ -44,6 +46,8 @@ VARIANTS = {
     "guided (default)": dict(),
     "guided, Lanczos-3 render": dict(guide_options=GuideOptions(interpolation="lanczos3")),
     "guided, refined maps": dict(guide_options=GuideOptions(refine_maps=True)),
+    # the maps' parabola sub-pixel fit: the default before 2026-12-22's hybrid fit
+    "guided, parabola maps": dict(guide_options=GuideOptions(matcher="two-sided-parabola")),
 }
 
 

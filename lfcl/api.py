@@ -221,7 +221,8 @@ def _rows_per_block(plan: EPIPlan, channels: int, budget_bytes: float, arrays_pe
     return max(1, int(budget_bytes // (per_epi * channels)))
 
 
-def _disparity_maps(arr: np.ndarray, drange: tuple[float, float], given: Any, refine: bool = False) -> np.ndarray:
+def _disparity_maps(arr: np.ndarray, drange: tuple[float, float], given: Any, refine: bool = False,
+                    matcher: str = "two-sided") -> np.ndarray:
     n, h, w, _ = arr.shape
     if given is not None:
         maps = np.asarray(given, dtype=np.float32)
@@ -238,16 +239,16 @@ def _disparity_maps(arr: np.ndarray, drange: tuple[float, float], given: Any, re
     lo = floats.min(axis=(0, 1, 2))
     span = floats.max(axis=(0, 1, 2)) - lo
     return disparity_maps((floats - lo) / np.where(span > 0, span, 1.0), max_disparity=search,
-                          refine=refine).astype(np.float32)
+                          refine=refine, matcher=matcher).astype(np.float32)
 
 
 def guide_maps(views: Any, disparity: tuple[float, float], refine: bool = False,
-               channel_axis: int | None = -1) -> np.ndarray:
+               channel_axis: int | None = -1, matcher: str = "two-sided") -> np.ndarray:
     """The per-view disparity maps (n, H, W) the guided solve estimates when none are given
     (px between consecutive inputs; ``disparity`` bounds the search), e.g. to render DIBR
     from the same maps lfcl uses."""
     arr = prepare_views(views, channel_axis)
-    return _disparity_maps(arr, (float(disparity[0]), float(disparity[1])), None, refine)
+    return _disparity_maps(arr, (float(disparity[0]), float(disparity[1])), None, refine, matcher)
 
 
 def reconstruct_with_info(
@@ -291,7 +292,8 @@ def reconstruct_with_info(
 
     spectra = plan_spectra(plan, settings.frame, settings.frame_density, settings.dual)
     floats = to_float(arr)
-    maps = _disparity_maps(arr, drange, disparity_maps, settings.guide_options.refine_maps) if guided else None
+    guide = settings.guide_options
+    maps = _disparity_maps(arr, drange, disparity_maps, guide.refine_maps, guide.matcher) if guided else None
     data_range = np.ptp(floats, axis=(0, 1, 2))
     sigma = None
     if maps is not None:

@@ -115,14 +115,15 @@ def _pass_columns(grid: np.ndarray, rate: int, disparity, records: list, kw: dic
     return np.stack(out, axis=1)
 
 
-def grid_render(lines: Iterable[tuple[np.ndarray, tuple[float, float]]], refine: bool = False) -> tuple[str, bool]:
+def grid_render(lines: Iterable[tuple[np.ndarray, tuple[float, float]]], refine: bool = False,
+                matcher: str = "two-sided") -> tuple[str, bool]:
     """One render sampler and one outer-view choice for a whole grid, so that every pass
     renders alike: the leave-one-out errors of its captured rows and columns summed
     (:func:`lfcl.baselines.choose_render_for`).  ``lines``: (views (n, H, W, C), disparity
     range) of each captured row and each captured column (images transposed); their maps are
     the ones their passes estimate.  A pass choosing alone sees one line: on HCI Tower 4-D the
     column passes chose Keys cubic, the grid's sum Lanczos-3 (README "Full parallax")."""
-    return choose_render_for((to_float(views), _disparity_maps(views, drange, None, refine))
+    return choose_render_for((to_float(views), _disparity_maps(views, drange, None, refine, matcher))
                              for views, drange in lines if len(views) >= 3)
 
 
@@ -185,7 +186,7 @@ def reconstruct_grid_with_info(
         if "auto" in (guide.interpolation, guide.outer):
             rows = ((row, dh) for row in arr) if rx > 1 else ()
             columns = ((grid_column(arr, j), dv) for j in range(c)) if ry > 1 else ()
-            interpolation, outer = grid_render(itertools.chain(rows, columns), guide.refine_maps)
+            interpolation, outer = grid_render(itertools.chain(rows, columns), guide.refine_maps, guide.matcher)
             guide = guide.with_render(interpolation, outer)
         kw["guide_options"] = guide
         chosen = (guide.interpolation, guide.outer)

@@ -50,6 +50,7 @@ from .baselines import (
     warp_pair,
 )
 from .checks import check_number
+from .disparity import MATCHERS
 
 __all__ = ["GuideOptions", "DenseRender", "render_dense", "consistency_sigma", "noise_level",
            "resolve_render", "light_field_guide", "unshifted_weight", "OUTER_CHOICES"]
@@ -89,6 +90,9 @@ class GuideOptions:
     # whole, as before 2026-12-21; README "Guidance")
     residual: bool = True
     refine_maps: bool = False  # sub-pixel refinement of the estimated maps (lfcl.disparity.refine_disparity)
+    # the estimated maps' matcher (lfcl.disparity.MATCHERS): "two-sided" with the hybrid
+    # sub-pixel fit; "two-sided-parabola" reproduces lfcl's maps before 2026-12-22's hybrid fit
+    matcher: str = "two-sided"
     # the render's row sampler: cubic | lanczos3 | lanczos6 | auto (chosen once per light field from the
     # inputs, lfcl.baselines.choose_interpolation; README "The render's interpolation")
     interpolation: str = "auto"
@@ -106,6 +110,8 @@ class GuideOptions:
         if self.interpolation not in ("auto",) + INTERPOLATIONS:
             raise ValueError(f"GuideOptions.interpolation must be auto or one of {', '.join(INTERPOLATIONS)}, "
                              f"got {self.interpolation!r}")
+        if self.matcher not in MATCHERS:
+            raise ValueError(f"GuideOptions.matcher must be one of {', '.join(MATCHERS)}, got {self.matcher!r}")
         if self.outer not in OUTER_CHOICES:
             raise ValueError(f"GuideOptions.outer must be one of {', '.join(OUTER_CHOICES)}, got {self.outer!r}")
         for name in ("sigma", "adaptive", "strength", "unshifted"):

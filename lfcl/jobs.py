@@ -350,4 +350,5 @@ def _maps(floats: np.ndarray, search: int, settings: Options, norm) -> np.ndarra
     from .disparity import disparity_maps
 
     return disparity_maps((floats - norm[0]) / norm[1], max_disparity=search,
-                          refine=settings.guide_options.refine_maps).astype(np.float32)
+                          refine=settings.guide_options.refine_maps,
+                          matcher=settings.guide_options.matcher).astype(np.float32)

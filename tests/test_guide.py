@@ -157,6 +157,8 @@ def test_the_render_keeps_at_least_the_floor_where_both_inputs_see_the_pixel():
     ("interpolation", "sinc",
      "GuideOptions.interpolation must be auto or one of cubic, lanczos3, lanczos6, got 'sinc'"),
     ("outer", "yes", "GuideOptions.outer must be one of auto, on, off, got 'yes'"),
+    ("matcher", "sgm",
+     "GuideOptions.matcher must be one of two-sided, two-sided-parabola, two-sided-equiangular, pair, got 'sgm'"),
 ])
 def test_guide_options_out_of_range_are_refused_naming_the_field(field, value, message):
     with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):
@@ -234,6 +236,19 @@ def test_guide_maps_are_the_maps_a_run_without_maps_estimates():
     assert maps.shape == inputs.shape[:3] and maps.dtype == np.float32
     given = lfcl.reconstruct(inputs, 4, disparity=(0, 3), backend="numpy", quality="fast", disparity_maps=maps)
     own = lfcl.reconstruct(inputs, 4, disparity=(0, 3), backend="numpy", quality="fast")
+    np.testing.assert_array_equal(given, own)
+
+
+def test_the_guide_estimates_its_maps_with_the_matcher_it_is_given():
+    """GuideOptions.matcher reaches the maps a run estimates (the parabola fit: lfcl's maps
+    before the hybrid fit) and changes them."""
+    _, truth, _ = _scene()
+    inputs = truth[::4]
+    parabola = lfcl.api.guide_maps(inputs, (0, 3), matcher="two-sided-parabola")
+    assert not np.array_equal(parabola, lfcl.api.guide_maps(inputs, (0, 3)))
+    given = lfcl.reconstruct(inputs, 4, disparity=(0, 3), backend="numpy", quality="fast", disparity_maps=parabola)
+    own = lfcl.reconstruct(inputs, 4, disparity=(0, 3), backend="numpy", quality="fast",
+                           guide_options=GuideOptions(matcher="two-sided-parabola"))
     np.testing.assert_array_equal(given, own)
 
 
