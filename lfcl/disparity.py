@@ -212,9 +212,11 @@ def _subpixel_minimum(costs: np.ndarray, shifts: np.ndarray, fit: str) -> tuple[
         offset = parabola
     elif fit == "equiangular":
         offset = equiangular
-    else:  # "hybrid": the parabola where the match is near exact, the V where its cost says it falls between
+    elif fit == "hybrid":  # the parabola where the match is near exact, the V where its cost says it falls between
         weight = np.clip(c1 / np.maximum(higher, 1e-12) / HYBRID_EXACT, 0.0, 1.0)
         offset = weight * equiangular + (1.0 - weight) * parabola
+    else:
+        raise ValueError(f"fit must be parabola, equiangular or hybrid, got {fit!r}")
     return shifts[inner] + np.clip(offset, -0.5, 0.5), (best > 0) & (best < len(shifts) - 1)
 
 
