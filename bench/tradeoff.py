@@ -189,11 +189,10 @@ def band_maps(inputs: np.ndarray, rows: int, y0: int, disparity, matcher: str = 
 
 def load_case(name: str, rate: int, rows: int):
     """A band of ``rows`` image rows: truth (all views), disparity range (px between inputs),
-    and DIBR disparity maps of the inputs: {"estimated": ..., "equiangular": ...,
-    "pair-matched": ..., "ground truth": ...} ("estimated": lfcl's default, two-sided
-    matcher; "equiangular": the same with the equiangular sub-pixel fit, the stronger DIBR on
-    most real bands; "pair-matched": its one-sided matcher before 2026-12-22, so that no
-    baseline loses what the old maps gave it; the truth where known)."""
+    and DIBR disparity maps of the inputs: one per MAP_KINDS entry and "ground truth" where
+    known ("estimated": lfcl's default, the two-sided matcher with the hybrid sub-pixel fit;
+    "parabola" and "equiangular": the same with one fit alone; "pair-matched": its
+    one-sided matcher before 2026-12-22, so that no baseline loses what the old maps gave it)."""
     if name == "synthetic":
         scene = make_scene(height=rows, width=256, disparities=(0.0, 1.0, 2.0), seed=3)
         truth = (np.clip(scene.views(np.arange(4 * rate + 1) / rate), 0, 1) * 255).round().astype(np.uint8)

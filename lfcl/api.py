@@ -221,8 +221,10 @@ def _rows_per_block(plan: EPIPlan, channels: int, budget_bytes: float, arrays_pe
     return max(1, int(budget_bytes // (per_epi * channels)))
 
 
-def _disparity_maps(arr: np.ndarray, drange: tuple[float, float], given: Any, refine: bool = False,
-                    matcher: str = "two-sided") -> np.ndarray:
+def _disparity_maps(arr: np.ndarray, drange: tuple[float, float], given: Any, refine: bool,
+                    matcher: str) -> np.ndarray:
+    """The maps given (checked), or the ones estimated with ``matcher`` (each caller passes its
+    GuideOptions' ``refine_maps`` and ``matcher``, so none falls back to a default)."""
     n, h, w, _ = arr.shape
     if given is not None:
         maps = np.asarray(given, dtype=np.float32)

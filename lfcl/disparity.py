@@ -206,15 +206,20 @@ def _subpixel_minimum(costs: np.ndarray, shifts: np.ndarray, fit: str) -> tuple[
     c1 = np.take_along_axis(costs, inner[None], 0)[0]
     c2 = np.take_along_axis(costs, (inner + 1)[None], 0)[0]
     higher = np.maximum(c0, c2)
-    parabola = _vertex_offset(c0, c2, c0 - 2 * c1 + c2)
-    equiangular = _vertex_offset(c0, c2, higher - c1)  # a V of slope higher - c1 through the three
+
+    def parabola() -> np.ndarray:
+        return _vertex_offset(c0, c2, c0 - 2 * c1 + c2)
+
+    def equiangular() -> np.ndarray:  # a V of slope higher - c1 through the three
+        return _vertex_offset(c0, c2, higher - c1)
+
     if fit == "parabola":
-        offset = parabola
+        offset = parabola()
     elif fit == "equiangular":
-        offset = equiangular
+        offset = equiangular()
     elif fit == "hybrid":  # the parabola where the match is near exact, the V where its cost says it falls between
         weight = np.clip(c1 / np.maximum(higher, 1e-12) / HYBRID_EXACT, 0.0, 1.0)
-        offset = weight * equiangular + (1.0 - weight) * parabola
+        offset = weight * equiangular() + (1.0 - weight) * parabola()
     else:
         raise ValueError(f"fit must be parabola, equiangular or hybrid, got {fit!r}")
     return shifts[inner] + np.clip(offset, -0.5, 0.5), (best > 0) & (best < len(shifts) - 1)
