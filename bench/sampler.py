@@ -31,6 +31,7 @@ from quality import score, write_cases  # noqa: E402
 from tradeoff import ALL_CASES, COLUMN_CASES, DATA, band_case, load_case  # noqa: E402
 
 from lfcl.baselines import CUBIC_MARGIN, INTERPOLATIONS, SamplerEvidence, dibr, interpolation_errors  # noqa: E402
+from lfcl.disparity import DEFAULT_MATCHER  # noqa: E402
 from lfcl.grid import grid_column  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder, read_grid  # noqa: E402
 
@@ -72,7 +73,7 @@ def evaluate(part: str, label: str, truth: np.ndarray, maps: np.ndarray, rate: i
     return case
 
 
-def tower4d_cases(matcher: str = "two-sided"):
+def tower4d_cases(matcher: str = DEFAULT_MATCHER):
     grid = read_grid(DATA / "hci_tower_4d").loaded()
     y0 = grid.shape[2] // 2 - ROWS // 2
     for kind, count in (("row", grid.shape[0]), ("column", grid.shape[1])):
@@ -83,7 +84,7 @@ def tower4d_cases(matcher: str = "two-sided"):
                 yield f"tower 4-D {kind} {i}", truth, maps, rate
 
 
-def band_cases(matcher: str = "two-sided"):
+def band_cases(matcher: str = DEFAULT_MATCHER):
     for name, rates in ROW_SCENES.items():
         full = read_folder(DATA / name).views
         for frac in (0.25, 0.75):

@@ -46,7 +46,7 @@ import lfcl  # noqa: E402
 import lfcl.windowframes  # noqa: E402
 from lfcl.api import guide_maps  # noqa: E402
 from lfcl.baselines import blend, dibr  # noqa: E402
-from lfcl.disparity import disparity_maps, estimate_disparity, propagate_disparity  # noqa: E402
+from lfcl.disparity import DEFAULT_MATCHER, disparity_maps, estimate_disparity, propagate_disparity  # noqa: E402
 from lfcl.grid import grid_column  # noqa: E402
 from lfcl.guide import UNSHIFTED_LIMIT, GuideOptions, light_field_guide, render_dense  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder, read_grid, read_image  # noqa: E402
@@ -69,7 +69,7 @@ LENSLET_BASELINES = ((False, "DIBR lenslet"), ("auto", "DIBR outer lenslet"))  #
 # with the parabola fit alone (lfcl's maps before 2026-12-22's hybrid) and with the
 # equiangular fit alone (README "The disparity maps"), and the one-sided matcher before
 # 2026-12-22 (lfcl.disparity.MATCHERS), all given to every DIBR so the strongest keeps any of them
-MAP_KINDS = {"estimated": "two-sided", "parabola": "two-sided-parabola", "equiangular": "two-sided-equiangular",
+MAP_KINDS = {"estimated": DEFAULT_MATCHER, "parabola": "two-sided-parabola", "equiangular": "two-sided-equiangular",
              "pair-matched": "pair"}
 # the summary table's short names of the maps (and of Backgammon's true ones)
 MAP_SHORT = {"estimated": "est.", "ground truth": "GT", "parabola": "par.", "equiangular": "equi.",
@@ -166,7 +166,7 @@ POINTS = {
 }
 
 
-def band_case(full: np.ndarray, rate: int, rows: int, y0: int, cfg_range=None, matcher: str = "two-sided"):
+def band_case(full: np.ndarray, rate: int, rows: int, y0: int, cfg_range=None, matcher: str = DEFAULT_MATCHER):
     """Rows y0 .. y0 + rows of a row of views ``full``, every ``rate``-th one an input: truth,
     disparity range (px between inputs: the scene's own ``cfg_range`` per view, scaled, or
     estimated from the inputs) and the inputs' per-pixel maps as lfcl estimates them (with
@@ -178,7 +178,7 @@ def band_case(full: np.ndarray, rate: int, rows: int, y0: int, cfg_range=None, m
     return truth, disparity, band_maps(used[::rate], rows, y0, disparity, matcher)
 
 
-def band_maps(inputs: np.ndarray, rows: int, y0: int, disparity, matcher: str = "two-sided") -> np.ndarray:
+def band_maps(inputs: np.ndarray, rows: int, y0: int, disparity, matcher: str = DEFAULT_MATCHER) -> np.ndarray:
     """The inputs' maps of rows y0 .. y0 + rows, estimated on a taller band (the matcher's
     windows need context), then cropped."""
     pad = 24

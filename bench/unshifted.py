@@ -30,12 +30,13 @@ from quality import score, write_cases  # noqa: E402
 from sampler import ROWS, band_cases, tower4d_cases  # noqa: E402
 from tradeoff import ALL_CASES, DATA, MAP_KINDS, guide_renders, load_case  # noqa: E402
 
+from lfcl.disparity import DEFAULT_MATCHER  # noqa: E402
 from lfcl.guide import UNSHIFTED_LIMIT  # noqa: E402
 
 LIMITS = (0.0, 1.5, 2.0, 2.5, 3.0, 99.0)  # 0: plain DIBR; UNSHIFTED_LIMIT is one of them
 
 
-def cases(matcher: str = "two-sided"):
+def cases(matcher: str = DEFAULT_MATCHER):
     """Every band (part, label, truth, the inputs' maps by ``matcher``, rate)."""
     kind = next(k for k, m in MAP_KINDS.items() if m == matcher)
     for case in ALL_CASES.split(","):
@@ -48,7 +49,7 @@ def cases(matcher: str = "two-sided"):
         yield "tower4d", f"{label} x{rate}", truth, maps, rate
 
 
-def evaluate_bands(evaluate, matcher: str = "two-sided") -> list[dict] | None:
+def evaluate_bands(evaluate, matcher: str = DEFAULT_MATCHER) -> list[dict] | None:
     """``evaluate(part, label, truth, maps, rate)`` on every case of :func:`cases`, or None
     (and a message) where ../shared/data is missing."""
     if not (DATA / "hci_tower_4d").is_dir():

@@ -20,6 +20,7 @@ from typing import Any, Union
 
 import numpy as np
 
+from .disparity import DEFAULT_MATCHER, estimate_disparity
 from .epi import EPIPlan, plan_epis
 from .options import Options
 from .pipeline import RowPass, from_float, run_blocks, to_float
@@ -233,7 +234,8 @@ def _disparity_maps(arr: np.ndarray, drange: tuple[float, float], given: Any, re
         if not np.all(np.isfinite(maps)):
             raise ValueError("disparity_maps contain NaN/Inf")
         return maps
-    from .disparity import disparity_maps
+
+    from .disparity import disparity_maps  # here: reconstruct's parameter of that name shadows it
 
     search = int(math.ceil(max(abs(drange[0]), abs(drange[1])))) + 2
     # each channel on its own range, so HDR channels of any magnitude count alike
@@ -245,7 +247,7 @@ def _disparity_maps(arr: np.ndarray, drange: tuple[float, float], given: Any, re
 
 
 def guide_maps(views: Any, disparity: tuple[float, float], refine: bool = False,
-               channel_axis: int | None = -1, matcher: str = "two-sided") -> np.ndarray:
+               channel_axis: int | None = -1, matcher: str = DEFAULT_MATCHER) -> np.ndarray:
     """The per-view disparity maps (n, H, W) the guided solve estimates when none are given
     (px between consecutive inputs; ``disparity`` bounds the search), e.g. to render DIBR
     from the same maps lfcl uses."""
@@ -276,8 +278,6 @@ def reconstruct_with_info(
     drange = _parse_disparity(disparity)
     source = "given"
     if drange is None:
-        from .disparity import estimate_disparity
-
         drange = estimate_disparity(arr)
         source = "estimated"
     n, h, w, c = arr.shape

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .disparity import DEFAULT_MATCHER, disparity_maps
 from .epi import sample_rows
 
 __all__ = ["blend", "dibr", "blend_grid", "dibr_grid", "warp_pair", "warp_view", "WarpedPair", "forward_warp",
@@ -554,11 +555,10 @@ def blend_grid(views: np.ndarray, rates: tuple[int, int]) -> np.ndarray:
 
 
 def dibr_grid(views: np.ndarray, rates: tuple[int, int], max_disparity: int | None = None,
-              interpolation: str = "cubic", outer: bool | str = False, matcher: str = "two-sided") -> np.ndarray:
+              interpolation: str = "cubic", outer: bool | str = False, matcher: str = DEFAULT_MATCHER) -> np.ndarray:
     """DIBR rows then columns, each pass with lfcl's per-view disparity maps estimated on it
     (``matcher`` as for :func:`lfcl.disparity.disparity_maps`; ``interpolation`` and ``outer``
     as for :func:`dibr`, ``"auto"`` chosen by each pass)."""
-    from .disparity import disparity_maps
 
     def row_fn(row: np.ndarray, rate: int) -> np.ndarray:
         maps = disparity_maps(row, max_disparity=max_disparity, matcher=matcher)

@@ -144,6 +144,7 @@ def refine_disparity(a: np.ndarray, b: np.ndarray, d: np.ndarray, radius: int = 
 # matches further off) and "pair" the one-sided matcher before it, all kept to reproduce
 # earlier figures and as the benches' baselines (README "The disparity maps")
 MATCHERS = ("two-sided", "two-sided-parabola", "two-sided-equiangular", "pair")
+DEFAULT_MATCHER = MATCHERS[0]  # every signature that takes a matcher defaults to this one name
 # the hybrid fit's cost ratio c1 / max(c0, c2) at and above which it takes the equiangular
 # offset alone (below it a linear mix toward the parabola): SAD's ideal V with the true shift
 # delta px off the best whole one has ratio |delta| / (1 + |delta|), 0.2 at delta = 1/4, and
@@ -326,7 +327,7 @@ def _two_sided_maps(gray: np.ndarray, search: int, radius: int, refine: bool, fi
 
 
 def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radius: int = 4,
-                   refine: bool = False, matcher: str = "two-sided") -> np.ndarray:
+                   refine: bool = False, matcher: str = DEFAULT_MATCHER) -> np.ndarray:
     """Per-view, per-pixel disparity (n, H, W) in px between consecutive views, for DIBR.
 
     ``matcher="two-sided"`` (the default): each view is matched against both neighbours at
@@ -353,7 +354,7 @@ def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radiu
     search = int(max_disparity) if max_disparity else int(min(48, max(4, w // 8)))
     if matcher == "pair":
         return _pair_maps(gray, search, radius, refine)
-    fit = matcher.removeprefix("two-sided-") if matcher != "two-sided" else "hybrid"
+    fit = matcher.removeprefix("two-sided-") if matcher != DEFAULT_MATCHER else "hybrid"
     return _two_sided_maps(gray, search, radius, refine, fit)
 
 

@@ -29,6 +29,7 @@ import numpy as np
 
 from .api import _disparity_maps, _parse_disparity, reconstruct_with_info
 from .baselines import choose_render_for
+from .disparity import DEFAULT_MATCHER
 from .options import Options
 from .pipeline import to_float
 
@@ -116,7 +117,7 @@ def _pass_columns(grid: np.ndarray, rate: int, disparity, records: list, kw: dic
 
 
 def grid_render(lines: Iterable[tuple[np.ndarray, tuple[float, float]]], refine: bool = False,
-                matcher: str = "two-sided") -> tuple[str, bool]:
+                matcher: str = DEFAULT_MATCHER) -> tuple[str, bool]:
     """One render sampler and one outer-view choice for a whole grid, so that every pass
     renders alike: the leave-one-out errors of its captured rows and columns summed
     (:func:`lfcl.baselines.choose_render_for`).  ``lines``: (views (n, H, W, C), disparity

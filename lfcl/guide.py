@@ -50,7 +50,7 @@ from .baselines import (
     warp_pair,
 )
 from .checks import check_number
-from .disparity import MATCHERS
+from .disparity import DEFAULT_MATCHER, MATCHERS
 
 __all__ = ["GuideOptions", "DenseRender", "render_dense", "consistency_sigma", "noise_level",
            "resolve_render", "light_field_guide", "unshifted_weight", "OUTER_CHOICES"]
@@ -92,7 +92,7 @@ class GuideOptions:
     refine_maps: bool = False  # sub-pixel refinement of the estimated maps (lfcl.disparity.refine_disparity)
     # the estimated maps' matcher (lfcl.disparity.MATCHERS): "two-sided" with the hybrid
     # sub-pixel fit; "two-sided-parabola" reproduces lfcl's maps before 2026-12-22's hybrid fit
-    matcher: str = "two-sided"
+    matcher: str = DEFAULT_MATCHER
     # the render's row sampler: cubic | lanczos3 | lanczos6 | auto (chosen once per light field from the
     # inputs, lfcl.baselines.choose_interpolation; README "The render's interpolation")
     interpolation: str = "auto"

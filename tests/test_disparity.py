@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lfcl.baselines import dibr
-from lfcl.disparity import MATCHERS, _near_median, disparity_maps
+from lfcl.disparity import DEFAULT_MATCHER, MATCHERS, _near_median, disparity_maps
 from lfcl.metrics import psnr
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
@@ -81,6 +81,22 @@ def test_the_two_sided_maps_pass_a_view_and_its_neighbour_check_at_the_ends():
     maps = disparity_maps(views, max_disparity=4)
     assert maps.shape == (2, 16, 200)
     assert abs(np.median(maps) + 1.5) < 0.1  # two views: each has one side, the last matched leftwards
+
+
+def test_every_matcher_default_is_the_one_name():
+    """A change of default matcher is one line (DEFAULT_MATCHER), not five signatures."""
+    import dataclasses
+    import inspect
+
+    import lfcl.api
+    import lfcl.baselines
+    import lfcl.grid
+    from lfcl.guide import GuideOptions
+
+    assert DEFAULT_MATCHER == "two-sided"
+    for fn in (disparity_maps, lfcl.api.guide_maps, lfcl.baselines.dibr_grid, lfcl.grid.grid_render):
+        assert inspect.signature(fn).parameters["matcher"].default is DEFAULT_MATCHER, fn.__name__
+    assert {f.name: f.default for f in dataclasses.fields(GuideOptions)}["matcher"] is DEFAULT_MATCHER
 
 
 def test_an_unknown_matcher_is_refused():
