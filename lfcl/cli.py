@@ -94,6 +94,13 @@ def _nonnegative_float(text: str) -> float:
     return value
 
 
+def _share(text: str) -> float:
+    value = _finite_float(text)
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"must be between 0 and 1, got {text!r}")
+    return value
+
+
 def _finite_float(text: str) -> float:
     try:
         value = float(text)
@@ -131,6 +138,10 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
                    help="the guide's render also mixes in the next input on each side where it sees the same "
                         "surface and agrees; auto (default): where the inputs predict each other better with them "
                         "(README 'The outer views')")
+    g.add_argument("--small-change", type=_share, default=0.0, metavar="SHARE",
+                   help="keep the render where the solve changes it by less than about SHARE of each EPI's range "
+                        "(0.08 suits smooth, well-matched scenes such as HCI Tower; costs Backgammon and Amethyst; "
+                        "default 0: off; README 'What the guide changes')")
     g.add_argument("--lambda-max", type=_positive_float, help="first threshold level (default: the preset's)")
     g.add_argument("--lambda-min", type=_positive_float, default=0.02, help="last threshold level (default 0.02)")
     g.add_argument("--schedule", choices=list(SCHEDULES), default="linear")
@@ -308,7 +319,8 @@ def solver_settings(args) -> dict:
                 luma_only=args.luma_only,
                 lenslet=args.lenslet, guide_options=GuideOptions(interpolation=args.render_interpolation,
                                                                      unshifted=args.unshifted,
-                                                                     outer=args.outer_views))
+                                                                     outer=args.outer_views,
+                                                                     small_change=args.small_change))
 
 
 def _frame_line(result, source: str) -> str:

@@ -28,8 +28,9 @@ not photo-consistent, and leaves what the render got right.  The output views mi
 again: the render with weight ``keep`` x confidence, but at least ``keep_floor`` where both
 inputs see the pixel (there the render's blend of two views and the solve are two estimates
 with partly independent errors, and their mean beats the solve alone on 9 of the 11 cases of
-``bench/tradeoff.py``; README "What the guide changes").  Starting from the render alone,
-with no soft data, does not work: with low thresholds the iteration converges to the
+``bench/tradeoff.py``; README "What the guide changes"), and optionally
+(``small_change``, :func:`change_weight`) more where the solve changes the render by little.
+Starting from the render alone, with no soft data, does not work: with low thresholds the iteration converges to the
 frame's linear (band-limited) interpolation and forgets the render (Tower x2, 8 rows: the
 render 39.5 dB, 10 iterations later 30.9 dB; measured, README).
 """
@@ -85,6 +86,10 @@ class GuideOptions:
     strength: float = 1.0  # overall factor on the weights
     keep: float = 1.0  # output = keep c render + (1 - keep c) solved on the synthesised views
     keep_floor: float = 0.5  # c in that mix is at least this where both inputs see the pixel
+    # the render's weight in that mix rises toward 1 where the solve changes the render by less
+    # than about this share of the EPI's range (change_weight: the sparse prior's small
+    # changes are mostly its own noise, its repairs of holes and edges large); 0: off
+    small_change: float = 0.0
     # the solve's change to the render is sheared back onto the unsheared render, so the render
     # never takes the EPI shear's two fractional shifts (False: the solved EPI is sheared back
     # whole, as before 2026-12-21; README "Guidance")
@@ -116,7 +121,7 @@ class GuideOptions:
             raise ValueError(f"GuideOptions.outer must be one of {', '.join(OUTER_CHOICES)}, got {self.outer!r}")
         for name in ("sigma", "adaptive", "strength", "unshifted"):
             check_number(f"GuideOptions.{name}", getattr(self, name), minimum=0)
-        for name in ("single", "edge", "keep", "keep_floor"):
+        for name in ("single", "edge", "keep", "keep_floor", "small_change"):
             check_number(f"GuideOptions.{name}", getattr(self, name), minimum=0, maximum=1)
 
     def with_render(self, interpolation: str, outer: bool) -> GuideOptions:
@@ -140,6 +145,16 @@ class DenseRender(NamedTuple):
         ``keep_floor`` where both inputs see the pixel (1 on the inputs' rows)."""
         floor = np.where(self.both, np.float32(options.keep_floor), np.float32(0.0))
         return np.clip(options.keep * np.maximum(self.confidence, floor), 0.0, 1.0).astype(np.float32)
+
+
+def change_weight(change: np.ndarray, span: np.ndarray | float, small_change: float) -> np.ndarray:
+    """The render's least weight in the output where the solve changes it by ``change``:
+    ``exp(-(|change| / (small_change span))^2)``, 1 where the solve leaves the render and
+    falling to 0 where it changes it by several ``small_change`` of the EPI's range ``span``
+    (``GuideOptions.small_change``; 0: no weight)."""
+    if small_change <= 0:
+        return np.zeros(np.shape(change), dtype=np.float32)
+    return np.exp(-np.square(np.abs(change) / (small_change * np.asarray(span)))).astype(np.float32)
 
 
 def noise_level(floats: np.ndarray) -> float:

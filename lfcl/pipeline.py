@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from .epi import EPIPlan, sample_rows
-from .guide import DenseRender, GuideOptions, render_dense
+from .guide import DenseRender, GuideOptions, change_weight, render_dense
 from .lenslet import add_shared_detail
 from .shearlets import FrameSpectra
 
@@ -128,7 +128,7 @@ class RowPass:
         gv[:, : plan.top] = gv[:, plan.top : plan.top + 1]  # padding rows: the nearest dense row
         gv[:, plan.top + nd :] = gv[:, plan.top + nd - 1 : plan.top + nd]
         block.guidance = (gv, gw)
-        if self.guide.keep > 0 or self.guide.residual:
+        if self.guide.keep > 0 or self.guide.residual or self.guide.small_change > 0:
             # the render of the output views, unsheared, and its weight in them (DenseRender.keep_weight)
             views = DenseRender(*(a[plan.output_rows] for a in render))
             block.render = (views.values, views.keep_weight(self.guide) if self.guide.keep > 0 else None)
@@ -152,8 +152,12 @@ class RowPass:
             values = values.transpose(1, 3, 0, 2).reshape(result.shape)
             if sheared is not None:
                 result += values
-            if weight is not None:
-                keep = np.repeat(weight.transpose(1, 0, 2)[:, None], c, axis=1).reshape(result.shape)
+            small = self.guide.small_change if self.guide is not None else 0.0
+            if weight is not None or small > 0:
+                keep = (np.repeat(weight.transpose(1, 0, 2)[:, None], c, axis=1).reshape(result.shape)
+                        if weight is not None else np.zeros_like(result))
+                if small > 0:  # GuideOptions.small_change: the solve's small changes dropped
+                    keep = np.maximum(keep, change_weight(result - values, block.span, small))
                 result = keep * values + (1 - keep) * result
         if self.lenslet:
             result = add_shared_detail(result, block.rows, plan.rate)

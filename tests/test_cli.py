@@ -108,3 +108,15 @@ def test_the_readme_demo_runs_and_beats_blending(tmp_path, capsys):
     blend_psnr = float(line.split("linear blending ")[1].split(" dB")[0])
     assert lfcl_psnr > blend_psnr + 3
     assert len(list((tmp_path / "demo" / "dense").glob("*.png"))) == 17
+
+
+def test_small_change_reaches_the_guide_and_is_checked(capsys):
+    from lfcl.cli import build_parser, solver_settings
+
+    args = build_parser().parse_args(["reconstruct", "in", "-o", "out", "--rate", "2", "--small-change", "0.08"])
+    assert solver_settings(args)["guide_options"].small_change == 0.08
+    args = build_parser().parse_args(["reconstruct", "in", "-o", "out", "--rate", "2"])
+    assert solver_settings(args)["guide_options"].small_change == 0.0  # off by default
+    with pytest.raises(SystemExit) as exc:
+        build_parser().parse_args(["reconstruct", "in", "-o", "out", "--rate", "2", "--small-change", "1.5"])
+    assert exc.value.code == 2 and "must be between 0 and 1, got '1.5'" in capsys.readouterr().err

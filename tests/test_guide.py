@@ -150,6 +150,7 @@ def test_the_render_keeps_at_least_the_floor_where_both_inputs_see_the_pixel():
 @pytest.mark.parametrize("field, value, message", [
     ("keep_floor", 1.5, "GuideOptions.keep_floor must be <= 1, got 1.5"),
     ("keep", -0.1, "GuideOptions.keep must be >= 0, got -0.1"),
+    ("small_change", -0.1, "GuideOptions.small_change must be >= 0, got -0.1"),
     ("single", float("nan"), "GuideOptions.single must be a finite number, got nan"),
     ("edge", 2.0, "GuideOptions.edge must be <= 1, got 2.0"),
     ("sigma", -1.0, "GuideOptions.sigma must be >= 0, got -1.0"),
@@ -304,3 +305,56 @@ def test_a_solve_that_keeps_the_render_returns_it_unresampled(residual):
         assert error < 1e-5
     else:
         assert error > 1e-3  # the round trip through the shear is not the identity on this texture
+
+
+class _ChangesTheGuide:
+    """A solver that returns its guide's values plus ``change`` (a share of each EPI's range)."""
+
+    name = "changes-the-guide"
+
+    def __init__(self, change: float):
+        self.change = change
+
+    def solve(self, data, spectra, guide):
+        return guide[0] + np.float32(self.change)
+
+
+def test_change_weight_keeps_the_render_where_the_solve_changes_it_little():
+    from lfcl.guide import change_weight
+
+    span = np.array([[[2.0]]])
+    w = change_weight(np.array([[[0.0, 0.1, 0.2, 1.0]]]), span, 0.1)
+    np.testing.assert_allclose(w, [[[1.0, np.exp(-0.25), np.exp(-1.0), np.exp(-25.0)]]], rtol=1e-6)
+    assert not change_weight(np.ones((2, 3)), 1.0, 0.0).any()  # off: no weight
+
+
+@pytest.mark.parametrize("change, kept", [(0.004, True), (0.2, False)])
+def test_small_changes_of_the_solve_are_dropped_and_large_ones_kept(change, kept):
+    """GuideOptions.small_change: a solve that moves every pixel by 0.4 % of the EPI's range
+    leaves the render (within 1e-4 of that change), one that moves it by 20 % keeps its change."""
+    from lfcl.epi import plan_epis
+    from lfcl.pipeline import RowPass
+
+    rate = 2
+    _, truth, maps = _scene(rate=rate, disparities=(-0.3, 1.7), width=128)
+    inputs = truth[::rate].astype(np.float32)
+    plan = plan_epis(3, 128, rate, -0.3, 1.7, shear="lanczos6")
+    outputs = {}
+    for small in (0.0, 0.05):
+        options = GuideOptions(keep=0.0, small_change=small, interpolation="cubic")
+        row_pass = RowPass(plan, None, _ChangesTheGuide(change), channels=truth.shape[-1], guide=options)
+        block = row_pass.prepare(0, truth.shape[1], inputs, maps)
+        outputs[small] = row_pass.finish(block, row_pass.solve(block))
+    render = render_dense(inputs, maps, plan.dense_step, options).values[plan.output_rows]
+    b, c = truth.shape[1], truth.shape[-1]  # each EPI's output is clipped to its inputs' range
+    lo, hi = block.lo.reshape(1, b, 1, c), block.hi.reshape(1, b, 1, c)
+    render = np.clip(render, lo, hi)
+    inner = (slice(1, None, rate), slice(None), slice(8, -8))  # synthesised views, away from the canvas ends
+    moved = (np.abs(outputs[0.0] - render) / (hi - lo))[inner]  # the change itself, off
+    dropped = (np.abs(outputs[0.05] - render) / (hi - lo))[inner]
+    whole = moved > change / 2  # where the clip to the inputs' range left the change whole
+    assert whole.mean() > 0.5
+    if kept:  # (1 - exp(-(0.004 / 0.05)^2)) of the change is left: 2.6e-5 of the range
+        assert dropped[whole].max() < 1.01 * change * (1 - np.exp(-((change / 0.05) ** 2))) + 1e-6
+    else:
+        np.testing.assert_allclose(dropped[whole], moved[whole], rtol=1e-4)
