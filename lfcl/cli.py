@@ -140,7 +140,7 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
                         "(README 'The outer views')")
     g.add_argument("--small-change", type=_share, default=0.0, metavar="SHARE",
                    help="keep the render where the solve changes it by less than about SHARE of each EPI's range "
-                        "(0.08 suits smooth, well-matched scenes such as HCI Tower; costs Backgammon and Amethyst; "
+                        "(0.08 lifted HCI Tower 4-D's columns 0.06-0.10 dB and cost Backgammon 0.08-0.19; "
                         "default 0: off; README 'What the guide changes')")
     g.add_argument("--lambda-max", type=_positive_float, help="first threshold level (default: the preset's)")
     g.add_argument("--lambda-min", type=_positive_float, default=0.02, help="last threshold level (default 0.02)")
