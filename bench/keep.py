@@ -16,6 +16,7 @@ bands of the row scenes (``bench/sampler.py``'s) and three more columns of HCI T
 from __future__ import annotations
 
 import argparse
+import functools
 import hashlib
 import sys
 import time
@@ -28,6 +29,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
 from quality import score, write_cases  # noqa: E402
+from sampler import ROWS  # noqa: E402
 from tradeoff import ALL_CASES, DATA, band_case, load_case  # noqa: E402
 
 import lfcl  # noqa: E402
@@ -60,20 +62,25 @@ def cached_solve(self, data, spectra, guide=None):
     return _CACHE[digest].copy()
 
 
+@functools.cache
+def tower4d() -> np.ndarray:
+    """HCI Tower 4-D's grid, read once for all its column cases."""
+    return read_grid(DATA / "hci_tower_4d").loaded()
+
+
 def load(case: str):
     """(truth, disparity range, the bench's maps) of ``scene:rate`` (tradeoff's central band),
-    ``band/scene/y0:rate`` (rows y0 .. y0 + 32, the scene's given range) or ``column/j:rate``
-    (HCI Tower 4-D's column j, its central 32 rows, the range estimated)."""
+    ``band/scene/y0:rate`` (rows y0 .. y0 + ROWS, the scene's given range) or ``column/j:rate``
+    (HCI Tower 4-D's column j, its central ROWS rows, the range estimated), as
+    ``bench/sampler.py`` builds its held-out cases."""
     name, rate = case.rsplit(":", 1)
     if name.startswith("band/"):
         _, scene, y0 = name.split("/")
-        truth, disparity, maps = band_case(read_folder(DATA / scene).views, int(rate), 32, int(y0),
-                                           hci_disparity_range(DATA / scene))
-        return truth, disparity, maps
+        return band_case(read_folder(DATA / scene).views, int(rate), ROWS, int(y0), hci_disparity_range(DATA / scene))
     if name.startswith("column/"):
-        grid = read_grid(DATA / "hci_tower_4d").loaded()
-        return band_case(grid_column(grid, int(name.split("/")[1])), int(rate), 32, grid.shape[2] // 2 - 16)
-    truth, disparity, maps = load_case(name, int(rate), 32)
+        grid = tower4d()
+        return band_case(grid_column(grid, int(name.split("/")[1])), int(rate), ROWS, grid.shape[2] // 2 - ROWS // 2)
+    truth, disparity, maps = load_case(name, int(rate), ROWS)
     return truth, disparity, maps["estimated"]
 
 
