@@ -54,7 +54,7 @@ from .checks import check_number
 from .disparity import DEFAULT_MATCHER, MATCHERS
 
 __all__ = ["GuideOptions", "DenseRender", "render_dense", "consistency_sigma", "noise_level",
-           "resolve_render", "light_field_guide", "unshifted_weight", "OUTER_CHOICES"]
+           "resolve_render", "light_field_guide", "unshifted_weight", "change_weight", "OUTER_CHOICES"]
 
 
 # The unshifted hypothesis (GuideOptions.unshifted, README "The unshifted hypothesis"): its
