@@ -15,7 +15,7 @@ mean and min PSNR of the synthesised views (RGB, peak 255), the mean over the vi
 input row, in an input column and in neither, and seconds.
 
     python bench/grid.py [--window 96] [--context 0] [--every 2,4] [--orders rows,columns,mean] [--quality balanced]
-                        [--render-interpolation auto]
+                        [--render-interpolation auto] [--frame-window 64]
 
 ``--orders ''`` runs the baselines alone (for a window too large for lfcl on the cores at hand).
 
@@ -43,6 +43,7 @@ from lfcl.grid import mean_of_orders, reconstruct_grid_with_info  # noqa: E402
 from lfcl.guide import GuideOptions  # noqa: E402
 from lfcl.io import hci_disparity_range, read_grid  # noqa: E402
 from lfcl.metrics import psnr  # noqa: E402
+from lfcl.options import FRAME_WINDOW  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data" / "hci_tower_4d"
 
@@ -93,6 +94,8 @@ def main(argv=None) -> int:
     ap.add_argument("--quality", default="balanced")
     ap.add_argument("--render-interpolation", default="auto", choices=("auto",) + INTERPOLATIONS,
                     help="lfcl's render sampler (auto: chosen per row and column of views)")
+    ap.add_argument("--frame-window", type=int, default=FRAME_WINDOW,
+                    help="lfcl's window core width along x (px; --frame-window of the command line)")
     args = ap.parse_args(argv)
     if not DATA.is_dir():
         print(f"{DATA} not found", file=sys.stderr)
@@ -111,6 +114,8 @@ def main(argv=None) -> int:
     guide_options = GuideOptions(interpolation=args.render_interpolation)
     lfcl_name = f"lfcl {args.quality}" + ("" if args.render_interpolation == "auto" else
                                          f" ({args.render_interpolation} render)")
+    if args.frame_window != FRAME_WINDOW:
+        lfcl_name += f" (window {args.frame_window})"
     for step in map(int, args.every.split(",")):
         inputs = seen[::step, ::step]
         rng = (cfg[0] * step, cfg[1] * step)
@@ -133,7 +138,7 @@ def main(argv=None) -> int:
             rows.append((f"{lfcl_name}, {order} first",
                          lambda order=order, inputs=inputs, step=step, rng=rng: lfcl_grid(
                              inputs, step, disparity=rng, disparity_v=rng, order=order, quality=args.quality,
-                             guide_options=guide_options)))
+                             guide_options=guide_options, frame_window=args.frame_window)))
         done: dict[str, tuple[np.ndarray, float]] = {}
         for name, fn in rows:
             t0 = time.perf_counter()

@@ -11,6 +11,7 @@ bands of the row scenes (``bench/sampler.py``'s) and three more columns of HCI T
 
     python bench/keep.py                                    # -> bench/out/keep.json
     python bench/keep.py --cases hci_tower_4d_column4:2,band/hci_backgammon_row4/368:2 --mixes 0.5/0,1/0
+    python bench/keep.py --cases column/1:2,column/3:2 --mixes 0.5/0 --frame-window 128   # the windows of before
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ import lfcl.engine  # noqa: E402
 from lfcl.grid import grid_column  # noqa: E402
 from lfcl.guide import GuideOptions  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder, read_grid  # noqa: E402
+from lfcl.options import FRAME_WINDOW  # noqa: E402
 
 HELD_OUT = ",".join(
     [f"band/hci_backgammon_row4/{y}:{r}" for y in (112, 368) for r in (2, 4)]
@@ -88,6 +90,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", default=f"{ALL_CASES},{HELD_OUT}")
     ap.add_argument("--mixes", default=MIXES, help="keep_floor/small_change,... (the first is the reference)")
+    ap.add_argument("--frame-window", type=int, default=FRAME_WINDOW,
+                    help="the windows' core width along x (px; lfcl's --frame-window)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "out" / "keep.json")
     args = ap.parse_args(argv)
     if not DATA.is_dir():
@@ -106,7 +110,7 @@ def main(argv=None) -> int:
         for floor, small in mixes:
             t0 = time.perf_counter()
             info = lfcl.reconstruct_with_info(inputs, rate, disparity=disparity, quality="balanced",
-                                              disparity_maps=maps,
+                                              disparity_maps=maps, frame_window=args.frame_window,
                                               guide_options=GuideOptions(keep_floor=floor, small_change=small))
             row["psnr"][f"{floor:g}/{small:g}"] = score(info.views, truth, rate)["psnr_mean"]
             row.setdefault("device", info.device)
@@ -115,7 +119,8 @@ def main(argv=None) -> int:
         print(f"{case:<40} {reference:6.2f} dB | " + " ".join(f"{k} {v - reference:+.3f}" for k, v in
                                                          list(row["psnr"].items())[1:]), flush=True)
         cases.append(row)
-        write_cases(args.out, cases, started, mixes=args.mixes)  # partial results survive
+        # partial results survive
+        write_cases(args.out, cases, started, mixes=args.mixes, frame_window=args.frame_window)
     return 0
 
 

@@ -118,6 +118,15 @@ POINTS = {
     "balanced window frames": dict(quality="balanced", maps="estimated", frame_fit="window"),
     "fast window frames": dict(quality="fast", maps="estimated", frame_fit="window"),
     "best window frames": dict(quality="best", maps="estimated", frame_fit="window"),
+    # the windows' core width: 64 px, the smallest a 32 px margin allows (lfcl.windowframes.window_cores) and the
+    # default since 2026-12-23 (bench/results/window64*.json ran these beside the default of then), and 128, the
+    # default before
+    "fast window 64": dict(quality="fast", maps="estimated", frame_window=64),
+    "balanced window 64": dict(quality="balanced", maps="estimated", frame_window=64),
+    "best window 64": dict(quality="best", maps="estimated", frame_window=64),
+    "fast window 128": dict(quality="fast", maps="estimated", frame_window=128),
+    "balanced window 128": dict(quality="balanced", maps="estimated", frame_window=128),
+    "best window 128": dict(quality="best", maps="estimated", frame_window=128),
     # windows wherever one saves a scale, whatever the work (lfcl.windowframes.MAX_WORK set to 1 for the call):
     # what the 0.4 threshold was chosen from
     "balanced windows forced": dict(quality="balanced", maps="estimated", frame_fit="window", max_work=1.0),
