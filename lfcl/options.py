@@ -28,7 +28,11 @@ FFT_SIZES = ("smooth", "pow2")
 FRAMES = ("authors", "tight", "ensemble")
 FRAME_FITS = ("scene", "band", "window")  # one frame for the scene's range, one per band of rows (lfcl.bandframes),
 # or per window along x within each band (lfcl.windowframes)
-FRAME_WINDOW = 128  # px: frame_fit="window": the width a window's core aims at
+# px: frame_fit="window": the width a window's core aims at; 64 (the least a 32 px margin allows,
+# lfcl.windowframes.window_cores) since 2026-12-23: on the bands that are cut, finer windows fit
+# their frames closer (python bench/tradeoff.py --rows 32 --points "balanced,balanced window 64";
+# README "Frames fitted to windows along x")
+FRAME_WINDOW = 64
 DUALS = ("stabilised", "authors")
 GUIDES = ("dibr", "none")
 
