@@ -42,7 +42,9 @@ MARGIN = 32  # px: the least a window reaches past its core on each side
 # first run; Tower's, at 0.21-0.29, gained 0.12-0.81 dB and ran 1.9-4x faster (README, "Frames
 # fitted to windows along x").  Lytro x2 (0.57), already below blending, would lose 0.02 dB more.
 # (Measured with 128 px cores; with 64 px, the default since 2026-12-23, the same cases are cut and
-# no other: python bench/tradeoff.py --rows 32 --points "balanced,balanced window 64".)
+# no other: python bench/tradeoff.py --rows 32 --points "balanced,balanced window 64".  Forced at
+# 64 px, Lytro x2 / x4 and Amethyst x4 lose 0.007-0.014 dB and Amethyst x8, at 0.57-0.97, gains
+# 0.10 dB in 0.68x the time: bench/results/windows_forced64.json.)
 MAX_WORK = 0.4
 KEEP = 8  # row passes kept (bands' and windows' together): a band's windows have several plans
 
