@@ -121,12 +121,8 @@ POINTS = {
     # the windows' core width: 64 px, the smallest a 32 px margin allows (lfcl.windowframes.window_cores) and the
     # default since 2026-12-23 (bench/results/window64*.json ran these beside the default of then), and 128, the
     # default before
-    "fast window 64": dict(quality="fast", maps="estimated", frame_window=64),
-    "balanced window 64": dict(quality="balanced", maps="estimated", frame_window=64),
-    "best window 64": dict(quality="best", maps="estimated", frame_window=64),
-    "fast window 128": dict(quality="fast", maps="estimated", frame_window=128),
-    "balanced window 128": dict(quality="balanced", maps="estimated", frame_window=128),
-    "best window 128": dict(quality="best", maps="estimated", frame_window=128),
+    **{f"{quality} window {width}": dict(quality=quality, maps="estimated", frame_window=width)
+       for width in (64, 128) for quality in ("fast", "balanced", "best")},
     # windows wherever one saves a scale, whatever the work (lfcl.windowframes.MAX_WORK set to 1 for the call):
     # what the 0.4 threshold was chosen from
     "balanced windows forced": dict(quality="balanced", maps="estimated", frame_fit="window", max_work=1.0),
