@@ -3,7 +3,7 @@
 The guided solve's output views mix the render and the solve (``GuideOptions.keep_floor``:
 the render's least weight where both inputs see a pixel; ``GuideOptions.small_change``: its
 weight rising toward 1 where the solve changes the render by little). Neither changes the
-solve itself, only that mix, so each band is solved once (``balanced``, the bench's maps)
+solve itself, only that mix, so each band is solved once (``balanced`` or ``--quality``, the bench's maps)
 and every mix is scored from the same solve: the OpenCL solver's results are cached by
 their inputs for the run (``cached_solve``; every mix of a band gets the same solved EPIs).
 Bands: the 13 central 32-row cases of ``bench/tradeoff.py`` and, held out, the off-centre
@@ -12,6 +12,8 @@ bands of the row scenes (``bench/sampler.py``'s) and three more columns of HCI T
     python bench/keep.py                                    # -> bench/out/keep.json
     python bench/keep.py --cases hci_tower_4d_column4:2,band/hci_backgammon_row4/368:2 --mixes 0.5/0,1/0
     python bench/keep.py --cases column/1:2,column/3:2 --mixes 0.5/0 --frame-window 128   # the windows of before
+    python bench/keep.py --cases band/stanford_amethyst_row00/240:2 --mixes 0.5/0 --max-work 1   # windows forced
+    python bench/keep.py --cases band/hci_tower_row4/112:4 --mixes 0.5/0 --quality fast
 """
 
 from __future__ import annotations
@@ -39,6 +41,7 @@ from lfcl.grid import grid_column  # noqa: E402
 from lfcl.guide import GuideOptions  # noqa: E402
 from lfcl.io import hci_disparity_range, read_folder, read_grid  # noqa: E402
 from lfcl.options import FRAME_WINDOW  # noqa: E402
+from lfcl.presets import QUALITIES  # noqa: E402
 
 HELD_OUT = ",".join(
     [f"band/hci_backgammon_row4/{y}:{r}" for y in (112, 368) for r in (2, 4)]
@@ -92,6 +95,11 @@ def main(argv=None) -> int:
     ap.add_argument("--mixes", default=MIXES, help="keep_floor/small_change,... (the first is the reference)")
     ap.add_argument("--frame-window", type=int, default=FRAME_WINDOW,
                     help="the windows' core width along x (px; lfcl's --frame-window)")
+    ap.add_argument("--max-work", type=float,
+                    help="cut a band into windows where their work is at most this share of the band's (lfcl's "
+                         "--window-max-work, default the preset's; 1: wherever windows save a scale and no work)")
+    ap.add_argument("--quality", choices=QUALITIES, default="balanced", help="the preset every band is solved with")
+    ap.add_argument("--lambda-min", type=float, help="the schedule's last threshold level (default: the preset's)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "out" / "keep.json")
     args = ap.parse_args(argv)
     if not DATA.is_dir():
@@ -106,21 +114,24 @@ def main(argv=None) -> int:
         rate = int(case.rsplit(":", 1)[1])
         inputs = truth[::rate]
         _CACHE.clear()
-        row = {"case": case, "held_out": case.startswith(("band/", "column/")), "psnr": {}}
+        row = {"case": case, "held_out": case.startswith(("band/", "column/")), "psnr": {}, "seconds": {}}
         for floor, small in mixes:
             t0 = time.perf_counter()
-            info = lfcl.reconstruct_with_info(inputs, rate, disparity=disparity, quality="balanced",
+            info = lfcl.reconstruct_with_info(inputs, rate, disparity=disparity, quality=args.quality,
                                               disparity_maps=maps, frame_window=args.frame_window,
+                                              window_max_work=args.max_work, lambda_min=args.lambda_min,
                                               guide_options=GuideOptions(keep_floor=floor, small_change=small))
             row["psnr"][f"{floor:g}/{small:g}"] = score(info.views, truth, rate)["psnr_mean"]
+            row["seconds"][f"{floor:g}/{small:g}"] = round(time.perf_counter() - t0, 1)  # later mixes: cached solves
             row.setdefault("device", info.device)
-            row.setdefault("seconds_first_mix", round(time.perf_counter() - t0, 1))
+            row.setdefault("frames", {k: v for k, v in info.details.items() if "band" in k or "window" in k})
         reference = next(iter(row["psnr"].values()))
         print(f"{case:<40} {reference:6.2f} dB | " + " ".join(f"{k} {v - reference:+.3f}" for k, v in
                                                          list(row["psnr"].items())[1:]), flush=True)
         cases.append(row)
         # partial results survive
-        write_cases(args.out, cases, started, mixes=args.mixes, frame_window=args.frame_window)
+        write_cases(args.out, cases, started, mixes=args.mixes, frame_window=args.frame_window,
+                    max_work=args.max_work, quality=args.quality, lambda_min=args.lambda_min)
     return 0
 
 

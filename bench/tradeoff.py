@@ -43,7 +43,6 @@ sys.path.insert(0, str(ROOT / "bench"))
 from quality import score  # noqa: E402
 
 import lfcl  # noqa: E402
-import lfcl.windowframes  # noqa: E402
 from lfcl.api import guide_maps  # noqa: E402
 from lfcl.baselines import blend, dibr  # noqa: E402
 from lfcl.disparity import DEFAULT_MATCHER, disparity_maps, estimate_disparity, propagate_disparity  # noqa: E402
@@ -123,9 +122,13 @@ POINTS = {
     # default before
     **{f"{quality} window {width}": dict(quality=quality, maps="estimated", frame_window=width)
        for width in (64, 128) for quality in ("fast", "balanced", "best")},
-    # windows wherever one saves a scale, whatever the work (lfcl.windowframes.MAX_WORK set to 1 for the call):
-    # what the 0.4 threshold was chosen from
-    "balanced windows forced": dict(quality="balanced", maps="estimated", frame_fit="window", max_work=1.0),
+    # windows wherever one saves a scale and no work (window_max_work=1): what the 0.4 threshold was chosen from
+    "balanced windows forced": dict(quality="balanced", maps="estimated", frame_fit="window", window_max_work=1.0),
+    "fast windows forced": dict(quality="fast", maps="estimated", frame_fit="window", window_max_work=1.0),
+    # the threshold schedule's last level (lfcl.presets.LAMBDA_MIN): 0.02, the guided default before 2026-12-24, and 0.1
+    **{f"{quality} lambda_min {level:g}": dict(quality=quality, maps="estimated", lambda_min=level)
+       for level in (0.02, 0.1) for quality in ("fast", "balanced", "best")},
+    "best windows forced": dict(quality="best", maps="estimated", frame_fit="window", window_max_work=1.0),
     "best band frames": dict(quality="best", maps="estimated", frame_fit="band"),
     "best scene frame": dict(quality="best", maps="estimated", frame_fit="scene"),
     # views from a lenslet camera (lfcl.lenslet, opt-in): only on LENSLET_SCENES
@@ -308,16 +311,9 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
             opts = dict(scales=min(6, plan.scales + 1), iterations=30)
         if isinstance(opts, dict):
             opts = dict(opts)
-        max_work = opts.pop("max_work", None) if isinstance(opts, dict) else None
-        saved = lfcl.windowframes.MAX_WORK
-        if max_work is not None:
-            lfcl.windowframes.MAX_WORK = max_work
-        try:
-            t0 = time.perf_counter()
-            info = lfcl.reconstruct_with_info(inputs, rate, disparity=disparity, backend=backend, **opts)
-            seconds = time.perf_counter() - t0
-        finally:
-            lfcl.windowframes.MAX_WORK = saved
+        t0 = time.perf_counter()
+        info = lfcl.reconstruct_with_info(inputs, rate, disparity=disparity, backend=backend, **opts)
+        seconds = time.perf_counter() - t0
         s = score(info.views, truth, rate)
         out.append({"case": case, "point": name, "seconds": round(seconds, 3), **s, "device": info.device,
                     "iterations": info.options.iterations, "scales": info.plan.scales,
@@ -330,11 +326,13 @@ def run_case(case: str, names: list[str], rows: int, backend, keep_epi: bool):
     return out, epi
 
 
-COLOURS = {"linear blending": "C3", "DIBR (estimated disparity)": "C1", "DIBR (ground truth disparity)": "C2",
-           "DIBR Lanczos-3 (estimated disparity)": "C5", "DIBR Lanczos-3 (ground truth disparity)": "C6",
-           "DIBR unshifted (estimated disparity)": "C8", "DIBR unshifted (ground truth disparity)": "C7",
-           "DIBR outer (estimated disparity)": "k", "DIBR Lanczos-3 outer (estimated disparity)": "0.45",
-           "fast": "C9", "balanced": "C0", "best": "C4"}
+COLOURS = {"linear blending": "C3", "strongest DIBR, estimated maps": "C1", "strongest DIBR, ground truth maps": "C2",
+           "lfcl's render alone": "k", "fast": "C9", "balanced": "C0", "best": "C4"}
+
+
+def colour(label: str) -> str:
+    """A figure line's colour: the same for a baseline or preset in every case."""
+    return next((c for key, c in COLOURS.items() if label.startswith(key)), "0.5")
 
 
 def summary_table(rows_out: list[dict]) -> list[str]:
@@ -394,6 +392,23 @@ def write_tables(rows_out: list[dict], path: Path) -> None:
     path.write_text("\n".join(lines))
 
 
+def figure_baselines(rows_out: list[dict], case: str) -> list[tuple[str, dict]]:
+    """The baselines a case's figures draw: blending, the strongest DIBR through estimated maps
+    (every sampler and maps the summary's "strongest" takes), the same through the true maps where
+    the scene has them, and lfcl's render alone; every DIBR of a run is too many lines to read
+    (the tables have them all)."""
+    host = {r["point"]: r for r in rows_out if r["case"] == case and r["device"] == "host"}
+    out = [("linear blending", host["linear blending"])] if "linear blending" in host else []
+    for kinds, what in ((MAP_KINDS, "estimated"), (("ground truth",), "ground truth")):
+        dibrs = [host[p] for k in kinds for label, _, _ in DIBR_VARIANTS if (p := f"{label} ({k} disparity)") in host]
+        if dibrs:
+            top = max(dibrs, key=lambda r: r["psnr_mean"])
+            out.append((f"strongest DIBR, {what} maps: {top['point']}", top))
+    if "DIBR unshifted (estimated disparity)" in host:
+        out.append(("lfcl's render alone", host["DIBR unshifted (estimated disparity)"]))
+    return out
+
+
 def figures(rows_out: list[dict], epi, out_dir: Path, name: str) -> None:
     try:
         import matplotlib
@@ -418,8 +433,8 @@ def figures(rows_out: list[dict], epi, out_dir: Path, name: str) -> None:
         for i, r in enumerate(pts):
             if i in front or r["point"] in ("fast", "balanced", "best"):
                 ax.annotate(r["point"], xy[i], fontsize=6, xytext=(3, 3), textcoords="offset points")
-        for j, r in enumerate(r for r in rows_out if r["case"] == case and r["device"] == "host"):
-            ax.axhline(r["psnr_mean"], color=f"C{3 + j}", ls="--", lw=1, label=r["point"])
+        for label, r in figure_baselines(rows_out, case):
+            ax.axhline(r["psnr_mean"], color=colour(label), ls="--", lw=1, label=label)
         ax.set_xscale("log")
         ax.set_title(case, fontsize=9)
         ax.set_xlabel("seconds (band of rows)")
@@ -435,13 +450,13 @@ def figures(rows_out: list[dict], epi, out_dir: Path, name: str) -> None:
     fig, axes = plt.subplots(nrows, cols, figsize=(4.2 * cols, 3.2 * nrows), squeeze=False)
     for ax, case in zip(axes.flat, cases):
         rate = int(case.split(":")[1])
-        for r in rows_out:
-            if r["case"] != case or not (r["device"] == "host" or r["point"] in ("fast", "balanced", "best")):
-                continue
+        presets = [(r["point"], r) for r in rows_out
+                   if r["case"] == case and r["point"] in ("fast", "balanced", "best")]
+        for label, r in figure_baselines(rows_out, case) + presets:
             n = len(r["psnr_views"])
             gaps = n // (rate - 1)
             pos = [g * rate + k for g in range(gaps) for k in range(1, rate)]
-            ax.plot(pos, r["psnr_views"], ".-", label=r["point"], lw=1, color=COLOURS.get(r["point"]))
+            ax.plot(pos, r["psnr_views"], ".-", label=label, lw=1, color=colour(label))
         ax.set_title(case, fontsize=9)
         ax.set_xlabel("view index (inputs at multiples of the rate)")
         ax.set_ylabel("PSNR (dB)")

@@ -136,7 +136,7 @@ def frame_channels(spectra: FrameSpectra | list[FrameSpectra]) -> int:
 
 def solver_options(settings: Options) -> SolverOptions:
     """The solver's part of the (resolved) settings."""
-    assert settings.iterations is not None and settings.lambda_max is not None
+    assert settings.iterations is not None and settings.lambda_max is not None and settings.lambda_min is not None
     return SolverOptions(method=settings.method, iterations=int(settings.iterations), lambda_max=settings.lambda_max,
                          lambda_min=settings.lambda_min, schedule=settings.schedule, tolerance=settings.tolerance,
                          init=settings.init)
@@ -145,7 +145,8 @@ def solver_options(settings: Options) -> SolverOptions:
 def resolve_plan(n: int, width: int, rate: int, drange: tuple[float, float], settings: Options, guided: bool,
                  min_width: int | None = None) -> tuple[EPIPlan, Options, str | None]:
     """The EPI plan for the range, and the settings with the preset's choices filled in
-    (iterations, first threshold, shear, frame and frame fit; guide "dibr" or "none").  The third value is the
+    (iterations, first and last threshold, shear, frame, frame fit and the windows' work threshold; guide "dibr"
+    or "none").  The third value is the
     preset that set the iterations (None when they were given)."""
     plan = plan_epis(n, width, rate, drange[0], drange[1], scales=settings.scales, dense_step=settings.dense_step,
                      fft_size=settings.fft_size, min_height=settings.min_height, min_width=min_width,
@@ -159,6 +160,8 @@ def resolve_plan(n: int, width: int, rate: int, drange: tuple[float, float], set
         shear=plan.shear,
         frame=settings.frame or chosen.frame,
         frame_fit=settings.frame_fit or chosen.frame_fit,
+        lambda_min=settings.lambda_min if settings.lambda_min is not None else chosen.lambda_min,
+        window_max_work=settings.window_max_work if settings.window_max_work is not None else chosen.window_max_work,
     )
     return plan, settings, (None if explicit else settings.quality)
 
@@ -209,7 +212,8 @@ def fitted_frames(drange: tuple[float, float], scene_plan: tuple[EPIPlan, Option
                                          min_width=w + reach + kernel_size(plan.scales) - 1)
         return plan, settings
 
-    return WindowFrames(bands, width, fit_window, window=scene_plan[1].frame_window)
+    return WindowFrames(bands, width, fit_window, window=scene_plan[1].frame_window,
+                        max_work=scene_plan[1].window_max_work)
 
 
 def check_luma_only(settings: Options, channels: int) -> None:

@@ -19,7 +19,18 @@ import numpy as np
 from . import __version__
 from .baselines import INTERPOLATIONS
 from .guide import OUTER_CHOICES, UNSHIFTED_LIMIT, GuideOptions
-from .options import FFT_SIZES, FRAME_FITS, FRAME_WINDOW, FRAMES, GUIDES, INITS, METHODS, PRECISIONS, SCHEDULES, SHEARS
+from .options import (
+    FFT_SIZES,
+    FRAME_FITS,
+    FRAME_WINDOW,
+    FRAMES,
+    GUIDES,
+    INITS,
+    METHODS,
+    PRECISIONS,
+    SCHEDULES,
+    SHEARS,
+)
 from .presets import DEFAULT_QUALITY, QUALITIES
 from .solvers import BACKENDS
 from .stream import parse_memory
@@ -143,7 +154,7 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
                         "(0.08 lifted HCI Tower 4-D's columns 0.06-0.10 dB and cost Backgammon 0.08-0.19; "
                         "default 0: off; README 'What the guide changes')")
     g.add_argument("--lambda-max", type=_positive_float, help="first threshold level (default: the preset's)")
-    g.add_argument("--lambda-min", type=_positive_float, default=0.02, help="last threshold level (default 0.02)")
+    g.add_argument("--lambda-min", type=_positive_float, help="last threshold level (default: the preset's)")
     g.add_argument("--schedule", choices=list(SCHEDULES), default="linear")
     g.add_argument("--tolerance", type=_nonnegative_float, default=0.0,
                    help="stop early when the relative change is below this (0: never)")
@@ -161,6 +172,9 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
                         "the guided presets, scene for the unguided solve)")
     g.add_argument("--frame-window", type=int, default=FRAME_WINDOW, metavar="PX",
                    help="--frame-fit window: the width of a window's core (px; default %(default)s)")
+    g.add_argument("--window-max-work", type=float, metavar="SHARE",
+                   help="--frame-fit window: cut a band into windows only where their work is at most this share "
+                        "of the band's (default: the preset's; up to 1 is faster on large bands)")
     g.add_argument("--fft-size", choices=list(FFT_SIZES), default="smooth", help="EPI padding: 2^a3^b5^c or 2^a")
     g.add_argument("--scales", type=_positive_int, help="frame scales J (default: the smallest the disparity needs)")
     g.add_argument("--backend", choices=list(BACKENDS),
@@ -315,7 +329,8 @@ def solver_settings(args) -> dict:
     return dict(quality=args.quality, guide=args.guide, method=args.method, iterations=args.iterations,
                 precision=args.precision, lambda_max=args.lambda_max, lambda_min=args.lambda_min,
                 schedule=args.schedule, tolerance=args.tolerance, init=args.init, shear=args.shear, frame=args.frame,
-                frame_fit=args.frame_fit, frame_window=args.frame_window, fft_size=args.fft_size, scales=args.scales,
+                frame_fit=args.frame_fit, frame_window=args.frame_window,
+                window_max_work=args.window_max_work, fft_size=args.fft_size, scales=args.scales,
                 luma_only=args.luma_only,
                 lenslet=args.lenslet, guide_options=GuideOptions(interpolation=args.render_interpolation,
                                                                      unshifted=args.unshifted,

@@ -1,8 +1,9 @@
 """Every knob of a reconstruction, validated in one place (the API, the CLI and the manifest
 use this), and the names of their choices (the CLI takes its ``choices`` from here).
 
-``None`` for ``iterations``, ``lambda_max`` and ``shear`` means "from the preset"
-(:mod:`lfcl.presets`); :meth:`Options.resolved` fills them in once the frame is known.
+``None`` for ``iterations``, ``lambda_max``, ``lambda_min``, ``shear``, ``frame``, ``frame_fit`` and
+``window_max_work`` means "from the preset" (:mod:`lfcl.presets`); :func:`lfcl.api.resolve_plan`
+fills them in once the frame is known.
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ class Options:
     iterations: int | None = None  # None: from the preset
     precision: str = "float32"
     lambda_max: float | None = None  # first threshold level; None: from the preset
-    lambda_min: float = 0.02  # last threshold level
+    lambda_min: float | None = None  # last threshold level; None: from the preset
     schedule: str = "linear"
     tolerance: float = 0.0  # early stop (0: never)
     init: str = "interp"  # first estimate of an unguided solve
@@ -68,6 +69,8 @@ class Options:
     frame_fit: str | None = None  # "band": each band of rows the smallest frame its maps need (guided); "window":
     # also each window along x of a band, where that saves a scale; None: from the preset
     frame_window: int = FRAME_WINDOW  # px: the core width of a window (frame_fit="window")
+    # frame_fit="window": a band is cut into windows only where their work is at most this share of the band's
+    window_max_work: float | None = None  # None: from the preset
     luma_only: bool = False
     lenslet: bool = False  # views from a lenslet camera: restore the detail neighbouring views share (lfcl.lenslet)
     guide: str | None = None  # "dibr": disparity-guided solve; None / "none": plain; preset decides if None
@@ -93,7 +96,7 @@ class Options:
             _choice("guide", self.guide, GUIDES)
         check_number("iterations", self.iterations, minimum=1, integer=True, optional=True)
         check_number("lambda_max", self.lambda_max, above=0, optional=True)
-        check_number("lambda_min", self.lambda_min, above=0)
+        check_number("lambda_min", self.lambda_min, above=0, optional=True)
         check_number("tolerance", self.tolerance, minimum=0)
         check_number("scales", self.scales, minimum=1, integer=True, optional=True)
         check_number("dense_step", self.dense_step, minimum=1, integer=True, optional=True)
@@ -102,6 +105,7 @@ class Options:
         check_number("memory_budget", self.memory_budget, above=0)
         check_number("frame_density", self.frame_density, above=0)
         check_number("frame_window", self.frame_window, minimum=16, integer=True)
+        check_number("window_max_work", self.window_max_work, minimum=0, optional=True)
         for name in ("luma_only", "lenslet"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")

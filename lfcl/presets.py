@@ -17,7 +17,7 @@ a sharp render up to 1.7 dB (Tower x2), and the plain solve 0 to 0.3 dB (six cas
 
 from __future__ import annotations
 
-__all__ = ["QUALITIES", "DEFAULT_QUALITY", "preset_iterations", "Preset", "preset"]
+__all__ = ["QUALITIES", "DEFAULT_QUALITY", "LAMBDA_MIN", "WINDOW_MAX_WORK", "preset_iterations", "Preset", "preset"]
 
 from dataclasses import dataclass
 
@@ -42,6 +42,18 @@ _GUIDED_ITERATIONS = {
 }
 QUALITIES = tuple(_PLAIN_ITERATIONS)
 
+# the last threshold level of the schedule (the first is Preset.lambda_max), per preset: (plain,
+# guided)
+LAMBDA_MIN = {"fast": (0.02, 0.02), "balanced": (0.02, 0.02), "best": (0.02, 0.02)}
+# frame_fit="window": a band is cut into windows only where their work is at most this share of
+# the band's (lfcl.windowframes.MAX_WORK says why 0.4); per preset. For balanced, up to 1 buys time,
+# not quality: forced on ten bands of 0.45-0.97, -0.04 .. +0.10 dB, +0.00 on average, in 0.4-1.2x
+# the time (python bench/keep.py --mixes 0.5/0 --max-work 1). For fast (five iterations or fewer:
+# a smaller frame converges further in them) 1 gained +0.06 dB on average on ten bands (-0.03 ..
+# +0.36) in 0.5-1.15x the time (python bench/tradeoff.py --rows 32 --points "fast,fast windows
+# forced"; bench/keep.py --quality fast --max-work 1; README "Frames fitted to windows along x")
+WINDOW_MAX_WORK = {"fast": 1.0, "balanced": 0.4, "best": 0.4}
+
 # plain IHT needs about 3x the iterations of DORE for the same PSNR (Gao's defaults: 100 vs 30)
 _IHT_FACTOR = 3
 
@@ -54,6 +66,8 @@ class Preset:
     guided: bool
     frame: str = "authors"
     frame_fit: str = "scene"
+    lambda_min: float = LAMBDA_MIN["balanced"][0]
+    window_max_work: float = WINDOW_MAX_WORK["balanced"]
 
 
 def preset_iterations(quality: str, method: str, scales: int, guided: bool = False) -> int:
@@ -76,4 +90,4 @@ def preset(quality: str, method: str, scales: int, guided: bool) -> Preset:
     frame = "ensemble" if guided and quality == "best" else "authors"
     fit = "window" if guided else "scene"  # the unguided solve has no maps per band
     return Preset(preset_iterations(quality, method, scales, guided), 0.5 if guided else 2.0,
-                  "lanczos6", guided, frame, fit)
+                  "lanczos6", guided, frame, fit, LAMBDA_MIN[quality][guided], WINDOW_MAX_WORK[quality])

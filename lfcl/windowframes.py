@@ -28,6 +28,7 @@ import numpy as np
 from .bandframes import BandFrames, band_range
 from .epi import EPIPlan
 from .options import FRAME_WINDOW, Options
+from .presets import WINDOW_MAX_WORK
 
 __all__ = ["WINDOW", "MARGIN", "window_cores", "extent", "seam_weights", "window_margin", "work", "Windows",
             "WindowFrames", "WindowedPass"]
@@ -44,8 +45,11 @@ MARGIN = 32  # px: the least a window reaches past its core on each side
 # (Measured with 128 px cores; with 64 px, the default since 2026-12-23, the same cases are cut and
 # no other: python bench/tradeoff.py --rows 32 --points "balanced,balanced window 64".  Forced at
 # 64 px, Lytro x2 / x4 and Amethyst x4 lose 0.007-0.014 dB and Amethyst x8, at 0.57-0.97, gains
-# 0.10 dB in 0.68x the time: bench/results/windows_forced64.json.)
-MAX_WORK = 0.4
+# 0.10 dB in 0.68x the time: bench/results/windows_forced64.json.  Six more bands forced on
+# 2026-12-24, bench/results/windows_forced64_more.json: -0.038 .. +0.023 dB in 0.40-1.20x the time;
+# over the ten, +0.000 dB on average, and no rule on J or the ratio picks the gains.)  So a higher
+# threshold buys time, not quality: Options.window_max_work (--window-max-work) leaves that to the user.
+MAX_WORK = WINDOW_MAX_WORK["balanced"]  # the default of every preset (lfcl.presets.WINDOW_MAX_WORK)
 KEEP = 8  # row passes kept (bands' and windows' together): a band's windows have several plans
 
 
@@ -167,7 +171,7 @@ class WindowFrames:
         self.windowed_bands = 0
         self.bands_kept_whole = 0  # bands whose windows would save scales but not enough work
         self.work_ratios: list[float] = []  # windows' work / the band's, per band whose windows save a scale
-        self.max_work = MAX_WORK if max_work is None else max_work
+        self.max_work = MAX_WORK if max_work is None else float(max_work)
 
     def fit_band(self, maps: np.ndarray) -> tuple[EPIPlan, Options] | Windows:
         """The band's (plan, settings), or its :class:`Windows` where windows save scales and work."""

@@ -7,7 +7,7 @@ import pytest
 
 import lfcl
 from lfcl.cli import main
-from lfcl.presets import QUALITIES, preset_iterations
+from lfcl.presets import LAMBDA_MIN, QUALITIES, WINDOW_MAX_WORK, preset_iterations
 from lfcl.synthetic import make_scene
 
 
@@ -47,6 +47,15 @@ def test_quality_sets_iterations_from_the_frame(inputs, quality, guide):
     assert info.quality == quality and info.details["guided"] == (guide == "dibr")
     assert info.options.iterations == preset_iterations(quality, "dore", info.plan.scales, guided=guide == "dibr")
     assert info.options.lambda_max == (0.5 if guide == "dibr" else 2.0)
+    assert info.options.lambda_min == LAMBDA_MIN[quality][guide == "dibr"]
+    assert info.settings is not None and info.settings.window_max_work == WINDOW_MAX_WORK[quality]
+
+
+def test_explicit_thresholds_override_the_preset(inputs):
+    info = lfcl.reconstruct_with_info(inputs, 2, disparity=(0, 6), lambda_min=0.07, window_max_work=0.9,
+                                      backend="numpy")
+    assert info.options.lambda_min == 0.07
+    assert info.settings is not None and info.settings.window_max_work == 0.9
 
 
 def test_explicit_iterations_override_the_preset(inputs):

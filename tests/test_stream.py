@@ -244,10 +244,7 @@ def test_frames_fitted_per_band_on_dask_workers_match_the_local_run(row_folder, 
         assert sum(used.values()) == 4 and max(int(k[2:]) for k in used) < job.plan.scales, used
 
 
-def test_frames_fitted_per_window_on_dask_workers_match_the_local_run(tmp_path, cluster, monkeypatch):
-    import lfcl.windowframes
-
-    monkeypatch.setattr(lfcl.windowframes, "MAX_WORK", 1.0)  # windows wherever they save a scale (the client decides)
+def test_frames_fitted_per_window_on_dask_workers_match_the_local_run(tmp_path, cluster):
     positions = np.arange(5) / 2
     deep = make_scene(height=12, width=64, disparities=(0.0, 2.0, 4.0), seed=4).views(positions)
     flat = make_scene(height=12, width=256, disparities=(0.0, 0.3), seed=3).views(positions)
@@ -256,7 +253,9 @@ def test_frames_fitted_per_window_on_dask_workers_match_the_local_run(tmp_path, 
     for k, view in enumerate(np.concatenate([deep, flat], axis=2)[::2]):
         write_image(folder / f"{k:04d}.png", np.rint(view * 255).astype(np.uint8))
     jobs = _local_and_dask_runs(folder, tmp_path, cluster, (0, 4),
-                                dict(quality="fast", rows_per_block=6, frame_fit="window", frame_window=64))
+                                # windows wherever they save a scale and no work (the client decides)
+                                dict(quality="fast", rows_per_block=6, frame_fit="window", frame_window=64,
+                                     window_max_work=1.0))
     for job in jobs.values():
         # at least one band's windows were fitted apart (a flat window: a smaller frame than the deep one's)
         assert job.details["windowed_bands"] >= 1 and len(job.details["windows_per_scales"]) == 2, job.details

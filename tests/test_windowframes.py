@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import lfcl
-import lfcl.windowframes
+import lfcl.presets
 from lfcl.metrics import psnr
 from lfcl.synthetic import make_scene
 from lfcl.windowframes import extent, seam_weights, window_cores, window_margin
@@ -46,20 +46,16 @@ def _mean_psnr(views, truth, rate):
     return np.mean([psnr(views[k], truth[k], 1.0) for k in range(len(truth)) if k % rate])
 
 
-@pytest.fixture
-def any_saving(monkeypatch):
-    """Windows wherever they save a scale (this small scene's windows save about 40 % of the
-    work, less than the product asks for)."""
-    import lfcl.windowframes
-
-    monkeypatch.setattr(lfcl.windowframes, "MAX_WORK", 1.0)
+# windows wherever they save a scale and no work: this small scene's windows save about 40 % of
+# the work, less than the default threshold asks for
+ANY_SAVING = dict(window_max_work=1.0)
 
 
-def test_windows_get_the_frames_their_ranges_need_and_lose_nothing(any_saving):
+def test_windows_get_the_frames_their_ranges_need_and_lose_nothing():
     truth = _deep_left()
     inputs = truth[::2]
     runs = {fit: lfcl.reconstruct_with_info(inputs, 2, disparity=(0.0, 4.0), frame_fit=fit, frame_window=64,
-                                            quality="fast") for fit in ("band", "window")}
+                                            quality="fast", **ANY_SAVING) for fit in ("band", "window")}
     details = runs["window"].details
     assert details["frame_fit"] == "window" and details["windowed_bands"] == 1 and details["window_cores"] == 5
     band_j = int(next(iter(runs["band"].details["bands_per_scales"]))[2:])
@@ -74,12 +70,30 @@ def test_windows_get_the_frames_their_ranges_need_and_lose_nothing(any_saving):
 def test_a_band_whose_windows_save_too_little_work_is_solved_whole():
     truth = _deep_left()
     inputs = truth[::2]
+    threshold = lfcl.presets.WINDOW_MAX_WORK["balanced"]  # fast cuts wherever windows cost no more work
     runs = {fit: lfcl.reconstruct_with_info(inputs, 2, disparity=(0.0, 4.0), frame_fit=fit, frame_window=64,
-                                            quality="fast") for fit in ("band", "window")}
+                                            quality="fast", window_max_work=threshold) for fit in ("band", "window")}
     details = runs["window"].details
     assert details["windowed_bands"] == 0 and details["bands_kept_whole"] == 1
-    assert lfcl.windowframes.MAX_WORK < details["window_work_ratios"][0] < 1
+    assert threshold < details["window_work_ratios"][0] < 1
     np.testing.assert_array_equal(runs["window"].views, runs["band"].views)
+
+
+def test_the_work_threshold_is_an_option_and_is_validated():
+    """The ratio that cut the band above at 1 keeps it whole when the threshold is just under it."""
+    truth = _deep_left()
+    inputs = truth[::2]
+    cut = lfcl.reconstruct_with_info(inputs, 2, disparity=(0.0, 4.0), frame_window=64, quality="fast", **ANY_SAVING)
+    ratio = cut.details["window_work_ratios"][0]
+    whole = lfcl.reconstruct_with_info(inputs, 2, disparity=(0.0, 4.0), frame_window=64, quality="fast",
+                                       window_max_work=ratio - 0.01)
+    assert cut.details["windowed_bands"] == 1 and whole.details["windowed_bands"] == 0
+    assert whole.settings is not None and whole.settings.window_max_work == ratio - 0.01
+    # fast's own threshold (1) cuts it too
+    fast = lfcl.reconstruct_with_info(inputs, 2, disparity=(0.0, 4.0), frame_window=64, quality="fast")
+    np.testing.assert_array_equal(fast.views, cut.views)
+    with pytest.raises(ValueError, match="window_max_work"):
+        lfcl.reconstruct(inputs, 2, disparity=(0, 4), window_max_work=-1)
 
 
 def test_a_band_whose_windows_save_no_scale_is_solved_whole():
@@ -97,7 +111,7 @@ def test_the_window_width_is_validated():
         lfcl.reconstruct(np.zeros((2, 4, 64)), 2, disparity=(0, 1), frame_window=4)
 
 
-def test_the_command_line_fits_frames_per_window(tmp_path, any_saving):
+def test_the_command_line_fits_frames_per_window(tmp_path):
     import json
 
     from lfcl.cli import main
@@ -110,9 +124,10 @@ def test_the_command_line_fits_frames_per_window(tmp_path, any_saving):
         write_image(folder / f"{k:04d}.png", np.rint(np.clip(view, 0, 1) * 255).astype(np.uint8))
     out = tmp_path / "out"
     args = ["--rate", "2", "--disparity", "0", "4", "--quality", "fast", "--quiet"]
-    assert main(["reconstruct", str(folder), "-o", str(out), "--frame-fit", "window", "--frame-window", "64"]
-                + args) == 0
+    assert main(["reconstruct", str(folder), "-o", str(out), "--frame-fit", "window", "--frame-window", "64",
+                 "--window-max-work", "1"] + args) == 0
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["parameters"]["frame_fit"] == "window" and manifest["parameters"]["frame_window"] == 64
+    assert manifest["parameters"]["window_max_work"] == 1.0
     assert manifest["details"]["windowed_bands"] == 1
     assert main(["reconstruct", str(folder), "-o", str(tmp_path / "bad"), "--frame-window", "8"] + args) == 2
