@@ -7,7 +7,7 @@ Two regimes, both measured with ``bench/tradeoff.py`` (README "Presets"):
   prior then only repairs what the render got wrong, so few iterations are needed and
   more hardly help (32-row bands: 20 iterations are within 0.1 dB of 40 on every case);
   the threshold schedule starts at 0.5 instead of 2 (a start this good is not rebuilt from
-  scratch).
+  scratch) and ends at 0.1 instead of 0.02 (its smallest coefficients are mostly noise).
 * **plain** (``guide="none"``, the published method): iterations by the frame's scales J,
   more at large disparity, as the previous trade-off measured.
 
@@ -43,8 +43,14 @@ _GUIDED_ITERATIONS = {
 QUALITIES = tuple(_PLAIN_ITERATIONS)
 
 # the last threshold level of the schedule (the first is Preset.lambda_max), per preset: (plain,
-# guided)
-LAMBDA_MIN = {"fast": (0.02, 0.02), "balanced": (0.02, 0.02), "best": (0.02, 0.02)}
+# guided). Guided, 0.1 since 2026-12-24 (0.02 before): the solve stops before the smallest
+# coefficients, most of them the render's noise, come back. At the same iterations, on the 13
+# central bands balanced -0.002 .. +0.166 dB (+0.036 on average), fast -0.015 .. +0.134, best
+# -0.004 .. +0.144; on 13 held-out bands balanced -0.008 .. +0.097 (python bench/tradeoff.py --rows
+# 32 --points "balanced,balanced lambda_min 0.1"; bench/keep.py --lambda-min; README "The threshold
+# schedule's last level"). 0.2 gained more on Tower and the synthetic scene but lost 0.05 on
+# Backgammon x4; a small synthetic scene with exact maps loses 0.1 at 0.1 (tests/test_guide.py).
+LAMBDA_MIN = {"fast": (0.02, 0.1), "balanced": (0.02, 0.1), "best": (0.02, 0.1)}
 # frame_fit="window": a band is cut into windows only where their work is at most this share of
 # the band's (lfcl.windowframes.MAX_WORK says why 0.4); per preset. For balanced, up to 1 buys time,
 # not quality: forced on ten bands of 0.45-0.97, -0.04 .. +0.10 dB, +0.00 on average, in 0.4-1.2x

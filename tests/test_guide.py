@@ -210,13 +210,16 @@ def test_a_zero_weight_guide_is_only_a_start():
 @pytest.mark.parametrize("backend", ["numpy", None])
 def test_guided_reconstruction_with_true_maps_is_not_below_dibr(backend):
     """The sparse prior repairs what the render gets wrong (holes, edges) and keeps the rest:
-    39.89 dB against DIBR's 39.77 (38.63 without the keep floor, which was this test's known gap)."""
+    39.76 dB against DIBR's 39.77 at 10 iterations from a threshold of 0.5 down to 0.02 (38.63
+    without the keep floor, which was this test's known gap). This small layered scene with exact
+    maps is one where the presets' last level of 0.1 (since 2026-12-24) costs: 39.63 dB (numpy;
+    README "The threshold schedule's last level")."""
     rate = 4
     scene, truth, maps = _scene(rate=rate)
     inputs = truth[::rate]
     plain = lfcl.reconstruct(inputs, rate, disparity=(0, 3), backend=backend, shear="lanczos6")
     guided = lfcl.reconstruct(inputs, rate, disparity=(0, 3), backend=backend, disparity_maps=maps,
-                              shear="lanczos6", iterations=10, lambda_max=0.5)
+                              shear="lanczos6", iterations=10, lambda_max=0.5, lambda_min=0.02)
     render = dibr(inputs, rate, maps)
     g, p, r = (_left_out(v, truth, rate) for v in (guided, plain, render))
     assert g >= r - 0.1 and g > p
