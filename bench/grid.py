@@ -96,6 +96,8 @@ def main(argv=None) -> int:
                     help="lfcl's render sampler (auto: chosen per row and column of views)")
     ap.add_argument("--frame-window", type=int, default=FRAME_WINDOW,
                     help="lfcl's window core width along x (px; --frame-window of the command line)")
+    ap.add_argument("--window-max-work", type=float, help="lfcl's --window-max-work (default: the preset's)")
+    ap.add_argument("--lambda-min", type=float, help="lfcl's --lambda-min (default: the preset's)")
     args = ap.parse_args(argv)
     if not DATA.is_dir():
         print(f"{DATA} not found", file=sys.stderr)
@@ -116,6 +118,9 @@ def main(argv=None) -> int:
                                          f" ({args.render_interpolation} render)")
     if args.frame_window != FRAME_WINDOW:
         lfcl_name += f" (window {args.frame_window})"
+    knobs = {k: v for k, v in (("window_max_work", args.window_max_work), ("lambda_min", args.lambda_min))
+             if v is not None}
+    lfcl_name += "".join(f" ({k} {v:g})" for k, v in knobs.items())
     for step in map(int, args.every.split(",")):
         inputs = seen[::step, ::step]
         rng = (cfg[0] * step, cfg[1] * step)
@@ -138,7 +143,7 @@ def main(argv=None) -> int:
             rows.append((f"{lfcl_name}, {order} first",
                          lambda order=order, inputs=inputs, step=step, rng=rng: lfcl_grid(
                              inputs, step, disparity=rng, disparity_v=rng, order=order, quality=args.quality,
-                             guide_options=guide_options, frame_window=args.frame_window)))
+                             guide_options=guide_options, frame_window=args.frame_window, **knobs)))
         done: dict[str, tuple[np.ndarray, float]] = {}
         for name, fn in rows:
             t0 = time.perf_counter()
