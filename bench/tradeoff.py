@@ -83,6 +83,11 @@ DIBR_VARIANTS = (("DIBR", "cubic", False), ("DIBR Lanczos-3", "lanczos3", False)
                  ("DIBR Lanczos-6", "lanczos6", False), ("DIBR Lanczos-6 outer", "lanczos6", "auto"))
 PRESET_POINTS = ["today balanced", "fast", "balanced", "best", "balanced GT maps"]
 
+
+def dibr_points(kinds) -> tuple[str, ...]:
+    """The names of the DIBR baselines (every DIBR_VARIANTS sampler) through each of ``kinds`` of maps."""
+    return tuple(f"{label} ({kind} disparity)" for kind in kinds for label, _, _ in DIBR_VARIANTS)
+
 # the guided solve (lfcl.guide): DIBR render as start and soft data, Lanczos-6 shears; the
 # bench passes lfcl the same per-view maps as the DIBR baseline ("maps": which ones)
 _GUIDE = dict(shear="lanczos6", lambda_max=0.5, guide="dibr",
@@ -125,10 +130,10 @@ POINTS = {
     # windows wherever one saves a scale and no work (window_max_work=1): what the 0.4 threshold was chosen from
     "balanced windows forced": dict(quality="balanced", maps="estimated", frame_fit="window", window_max_work=1.0),
     "fast windows forced": dict(quality="fast", maps="estimated", frame_fit="window", window_max_work=1.0),
+    "best windows forced": dict(quality="best", maps="estimated", frame_fit="window", window_max_work=1.0),
     # the threshold schedule's last level (lfcl.presets.LAMBDA_MIN): 0.02, the guided default before 2026-12-24, and 0.1
     **{f"{quality} lambda_min {level:g}": dict(quality=quality, maps="estimated", lambda_min=level)
        for level in (0.02, 0.1) for quality in ("fast", "balanced", "best")},
-    "best windows forced": dict(quality="best", maps="estimated", frame_fit="window", window_max_work=1.0),
     "best band frames": dict(quality="best", maps="estimated", frame_fit="band"),
     "best scene frame": dict(quality="best", maps="estimated", frame_fit="scene"),
     # views from a lenslet camera (lfcl.lenslet, opt-in): only on LENSLET_SCENES
@@ -351,8 +356,7 @@ def summary_table(rows_out: list[dict]) -> list[str]:
     # the strongest baseline a user has with estimated maps: blending or any DIBR, through
     # lfcl's maps or the pair matcher's (the maps before 2026-12-22); and lfcl's own render
     # alone (DIBR with the unshifted hypothesis), which the solve starts from
-    strongest = ("linear blending",) + tuple(f"{label} ({kind} disparity)" for kind in MAP_KINDS
-                                             for label, _, _ in DIBR_VARIANTS)
+    strongest = ("linear blending",) + dibr_points(MAP_KINDS)
     render_alone = "DIBR unshifted (estimated disparity)"
     head = (["case"] + list(base.values()) + [f"{p} (dB, s)" for p in preset_cols] + ["best/fast time"]
             + [f"{p} - strongest" for p in ("fast", "balanced", "best") if p in preset_cols]
@@ -400,7 +404,7 @@ def figure_baselines(rows_out: list[dict], case: str) -> list[tuple[str, dict]]:
     host = {r["point"]: r for r in rows_out if r["case"] == case and r["device"] == "host"}
     out = [("linear blending", host["linear blending"])] if "linear blending" in host else []
     for kinds, what in ((MAP_KINDS, "estimated"), (("ground truth",), "ground truth")):
-        dibrs = [host[p] for k in kinds for label, _, _ in DIBR_VARIANTS if (p := f"{label} ({k} disparity)") in host]
+        dibrs = [host[p] for p in dibr_points(kinds) if p in host]
         if dibrs:
             top = max(dibrs, key=lambda r: r["psnr_mean"])
             out.append((f"strongest DIBR, {what} maps: {top['point']}", top))

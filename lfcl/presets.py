@@ -42,15 +42,15 @@ _GUIDED_ITERATIONS = {
 }
 QUALITIES = tuple(_PLAIN_ITERATIONS)
 
-# the last threshold level of the schedule (the first is Preset.lambda_max), per preset: (plain,
-# guided). Guided, 0.1 since 2026-12-24 (0.02 before): the solve stops before the smallest
+# the last threshold level of the schedule (the first is Preset.lambda_max), the same for every
+# preset: (plain, guided). Guided, 0.1 since 2026-12-24 (0.02 before): the solve stops before the smallest
 # coefficients, most of them the render's noise, come back. At the same iterations, on the 13
 # central bands balanced -0.002 .. +0.166 dB (+0.036 on average), fast -0.015 .. +0.134, best
 # -0.004 .. +0.144; on 13 held-out bands balanced -0.008 .. +0.097 (python bench/tradeoff.py --rows
 # 32 --points "balanced,balanced lambda_min 0.1"; bench/keep.py --lambda-min; README "The threshold
 # schedule's last level"). 0.2 gained more on Tower and the synthetic scene but lost 0.05 on
 # Backgammon x4; a small synthetic scene with exact maps loses 0.1 at 0.1 (tests/test_guide.py).
-LAMBDA_MIN = {"fast": (0.02, 0.1), "balanced": (0.02, 0.1), "best": (0.02, 0.1)}
+LAMBDA_MIN = (0.02, 0.1)
 # frame_fit="window": a band is cut into windows only where their work is at most this share of
 # the band's (lfcl.windowframes.MAX_WORK says why 0.4); per preset. For balanced, up to 1 buys time,
 # not quality: forced on ten bands of 0.45-0.97, -0.04 .. +0.10 dB, +0.00 on average, in 0.4-1.2x
@@ -72,7 +72,7 @@ class Preset:
     guided: bool
     frame: str = "authors"
     frame_fit: str = "scene"
-    lambda_min: float = LAMBDA_MIN["balanced"][0]
+    lambda_min: float = LAMBDA_MIN[0]
     window_max_work: float = WINDOW_MAX_WORK["balanced"]
 
 
@@ -96,4 +96,4 @@ def preset(quality: str, method: str, scales: int, guided: bool) -> Preset:
     frame = "ensemble" if guided and quality == "best" else "authors"
     fit = "window" if guided else "scene"  # the unguided solve has no maps per band
     return Preset(preset_iterations(quality, method, scales, guided), 0.5 if guided else 2.0,
-                  "lanczos6", guided, frame, fit, LAMBDA_MIN[quality][guided], WINDOW_MAX_WORK[quality])
+                  "lanczos6", guided, frame, fit, LAMBDA_MIN[guided], WINDOW_MAX_WORK[quality])

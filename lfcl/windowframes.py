@@ -49,7 +49,7 @@ MARGIN = 32  # px: the least a window reaches past its core on each side
 # 2026-12-24, bench/results/windows_forced64_more.json: -0.038 .. +0.023 dB in 0.40-1.20x the time;
 # over the ten, +0.000 dB on average, and no rule on J or the ratio picks the gains.)  So a higher
 # threshold buys time, not quality: Options.window_max_work (--window-max-work) leaves that to the user.
-MAX_WORK = WINDOW_MAX_WORK["balanced"]  # the default of every preset (lfcl.presets.WINDOW_MAX_WORK)
+MAX_WORK = WINDOW_MAX_WORK["balanced"]  # where no threshold is given; the presets' own: lfcl.presets.WINDOW_MAX_WORK
 KEEP = 8  # row passes kept (bands' and windows' together): a band's windows have several plans
 
 

@@ -47,7 +47,7 @@ def test_quality_sets_iterations_from_the_frame(inputs, quality, guide):
     assert info.quality == quality and info.details["guided"] == (guide == "dibr")
     assert info.options.iterations == preset_iterations(quality, "dore", info.plan.scales, guided=guide == "dibr")
     assert info.options.lambda_max == (0.5 if guide == "dibr" else 2.0)
-    assert info.options.lambda_min == LAMBDA_MIN[quality][guide == "dibr"]
+    assert info.options.lambda_min == LAMBDA_MIN[guide == "dibr"]
     assert info.settings is not None and info.settings.window_max_work == WINDOW_MAX_WORK[quality]
 
 
