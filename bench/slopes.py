@@ -14,7 +14,9 @@ Variants, all through lfcl.reconstruct with the range 0 .. D given:
   ``auto`` picked at every point before Lanczos-6 joined the choice, 2026-12-22);
 * "guided, refined maps": the same with the sub-pixel refinement of its disparity maps;
 * "guided, parabola maps": the same with the maps' parabola sub-pixel fit (the default's maps
-  before the hybrid fit, 2026-12-22).
+  before the hybrid fit, 2026-12-22);
+* "guided, last level 0.02": the same with the threshold schedule ending at 0.02 (the
+  default's before 2026-12-24).
 
     python bench/slopes.py                     # D = 4, 8, 16, 32; both textures
     python bench/slopes.py --steps 8 --dense 4,8 --textures broadband
@@ -48,6 +50,8 @@ VARIANTS = {
     "guided, refined maps": dict(guide_options=GuideOptions(refine_maps=True)),
     # the maps' parabola sub-pixel fit: the default before 2026-12-22's hybrid fit
     "guided, parabola maps": dict(guide_options=GuideOptions(matcher="two-sided-parabola")),
+    # the guided threshold schedule ending at 0.02: the default before 2026-12-24 (lfcl.presets.LAMBDA_MIN)
+    "guided, last level 0.02": dict(lambda_min=0.02),
 }
 
 
