@@ -110,7 +110,7 @@ def plan_spectra(plan: EPIPlan, frame: str | None = "authors", density: float = 
     """The frame's spectra at the plan's EPI size: the authors' construction (``dual``
     "stabilised" or as published, "authors") or lfcl's tight frame fitted to the plan's
     disparity range (:mod:`lfcl.tightframe`, ``density`` directions per px at the finest
-    scale); "ensemble": both, as a list (the row pass averages their solves)."""
+    scale); "ensemble": both, as a list (the row pass combines their solves, :func:`lfcl.pipeline.ensemble_choice`)."""
     shape = (plan.epi_height, plan.epi_width)
     if frame == "ensemble":
         first = plan_spectra(plan, "authors", density, dual)

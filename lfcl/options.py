@@ -64,7 +64,7 @@ class Options:
     rows_per_block: int | None = None
     memory_budget: float = 512e6  # bytes of host memory for the EPIs of one block
     dual: str = "stabilised"  # authors' frame: stabilised dual, or "authors" as published
-    frame: str | None = None  # authors | tight | ensemble (the mean of both solves); None: from the preset
+    frame: str | None = None  # authors | tight | ensemble (both: pipeline.ensemble_choice); None: the preset's
     frame_density: float = 2.0  # tight frame: directions per px of disparity at the finest scale
     frame_fit: str | None = None  # "band": each band of rows the smallest frame its maps need (guided); "window":
     # also each window along x of a band, where that saves a scale; None: from the preset

@@ -24,7 +24,8 @@ from .guide import DenseRender, GuideOptions, change_weight, render_dense
 from .lenslet import add_shared_detail
 from .shearlets import FrameSpectra
 
-__all__ = ["RowPass", "Block", "run_blocks", "to_float", "from_float", "RGB_TO_YCC", "YCC_TO_RGB"]
+__all__ = ["RowPass", "Block", "run_blocks", "ensemble_choice", "render_stray", "ENSEMBLE_STRAY", "to_float",
+           "from_float", "RGB_TO_YCC", "YCC_TO_RGB"]
 
 # BT.601 full-range luma/chroma (an orthogonal-enough basis that Y carries most of the detail)
 RGB_TO_YCC = np.array([[0.299, 0.587, 0.114], [-0.168736, -0.331264, 0.5], [0.5, -0.418688, -0.081312]],
@@ -170,13 +171,13 @@ class RowPass:
 
     # -- device side (runs in the worker thread) --------------------------------------------
     def solve(self, block: Block) -> np.ndarray:
-        """The solved EPIs; with several frames (an ensemble) the mean of their solves: the
-        solves' errors are partly independent, and every later step is linear but the clip."""
+        """The solved EPIs; with several frames (an ensemble) the mean of their solves (the
+        solves' errors are partly independent, and every later step is linear but the clip),
+        or, guided, the first frame's alone where another strays from the render
+        (:func:`ensemble_choice`)."""
         members = self.spectra if isinstance(self.spectra, list) else [self.spectra]
-        solved = self._solve_with(members[0], block)
-        for spectra in members[1:]:
-            solved = solved + self._solve_with(spectra, block)
-        return solved / len(members) if len(members) > 1 else solved
+        solved = [self._solve_with(spectra, block) for spectra in members]
+        return ensemble_choice(solved, block.guidance, self.plan)
 
     def _solve_with(self, spectra: FrameSpectra, block: Block) -> np.ndarray:
         if self.chroma_solver is None:
@@ -188,6 +189,40 @@ class RowPass:
             g = None if block.guidance is None else tuple(np.ascontiguousarray(a[sel]) for a in block.guidance)
             solved[sel] = which.solve(np.ascontiguousarray(block.data[sel]), spectra, g)
         return solved
+
+
+# An ensemble's later frames are dropped from a block where their solve strays from the trusted
+# render this many times more than the first frame's (render_stray). best's members scored apart
+# (python bench/ensemble.py, README "Two frames"): the tight frame strays 0.07-1.25x the authors'
+# frame's on the bands where it is the better one (synthetic, Backgammon, Lytro x4) and 1.21-1.71x
+# on Amethyst x8's, where it is 0.70 dB worse and the mean cost best 0.16 against balanced
+ENSEMBLE_STRAY = 1.5
+
+
+def render_stray(solved: np.ndarray, guidance: tuple[np.ndarray, np.ndarray], plan: EPIPlan) -> float:
+    """How far a guided solve strays from the render where the render is trusted: the mean
+    squared difference on the EPIs' unknown dense rows, weighted by the render's confidence."""
+    values, weight = guidance
+    rows = np.zeros(plan.epi_height, dtype=bool)
+    rows[plan.top : plan.top + plan.dense_rows] = True
+    rows[plan.known_rows] = False
+    w = weight[:, rows]
+    total = float(w.sum())
+    return float((w * np.square(solved[:, rows] - values[:, rows])).sum()) / total if total > 0 else 0.0
+
+
+def ensemble_choice(solved: list[np.ndarray], guidance: tuple[np.ndarray, np.ndarray] | None,
+                    plan: EPIPlan) -> np.ndarray:
+    """One block's solve from its frames' solves (the first is the reference frame): the mean,
+    or, guided, the first alone where another strays ENSEMBLE_STRAY times more from the
+    render than the first does."""
+    if len(solved) == 1:
+        return solved[0]
+    if guidance is not None:
+        first = render_stray(solved[0], guidance, plan)
+        if any(render_stray(s, guidance, plan) > ENSEMBLE_STRAY * first for s in solved[1:]):
+            return solved[0]
+    return sum(solved[1:], solved[0].copy()) / len(solved)
 
 
 def run_blocks(row_pass: Any, bands: Iterable[tuple[int, int]], load: Callable[[int, int], tuple],

@@ -91,3 +91,30 @@ def test_guided_presets_fit_frames_per_band():
     assert preset("best", "dore", 4, guided=True).frame_fit == "window"
     assert preset("fast", "dore", 4, guided=True).frame_fit == "window"
     assert preset("balanced", "dore", 4, guided=False).frame_fit == "scene"  # band frames need the maps
+
+
+def test_best_drops_a_frame_whose_solve_strays_from_the_render():
+    from lfcl.epi import plan_epis
+    from lfcl.pipeline import ENSEMBLE_STRAY, ensemble_choice, render_stray
+
+    plan = plan_epis(3, 32, 4, 0.0, 4.0)
+    rng = np.random.default_rng(0)
+    shape = (2, plan.epi_height, plan.epi_width)
+    values = rng.random(shape).astype(np.float32)
+    weight = np.ones(shape, dtype=np.float32)
+    authors = values + 0.01 * rng.standard_normal(shape).astype(np.float32)
+    close = values + 0.011 * rng.standard_normal(shape).astype(np.float32)
+    astray = values + 0.02 * rng.standard_normal(shape).astype(np.float32)
+    guidance = (values, weight)
+    assert render_stray(astray, guidance, plan) > ENSEMBLE_STRAY * render_stray(authors, guidance, plan)
+    np.testing.assert_array_equal(ensemble_choice([authors, astray], guidance, plan), authors)
+    np.testing.assert_allclose(ensemble_choice([authors, close], guidance, plan), (authors + close) / 2, rtol=1e-6)
+    # unguided (no render to measure against): always the mean
+    np.testing.assert_allclose(ensemble_choice([authors, astray], None, plan), (authors + astray) / 2, rtol=1e-6)
+    # the render's confidence weights the stray: where it is 0 a solve may differ freely
+    far = authors.copy()
+    assert plan.top + 1 not in plan.known_rows
+    far[:, plan.top + 1] += 5.0  # an unknown dense row
+    untrusted = weight.copy()
+    untrusted[:, plan.top + 1] = 0.0
+    assert render_stray(far, (values, untrusted), plan) == render_stray(authors, (values, untrusted), plan)
