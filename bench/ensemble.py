@@ -1,19 +1,22 @@
 """The two frames of ``best``'s ensemble scored apart and mixed, from one solve of each per band.
 
 ``best`` (guided) solves each band or window with the authors' frame and with lfcl's tight
-frame and takes the mean of the two solves, or the authors' alone where the tight frame's
-solve strays from the trusted render ``lfcl.pipeline.ENSEMBLE_STRAY`` times more
+frame and takes the mean of the two solves, or weights the authors' ``ENSEMBLE_STRAY_WEIGHT``
+where the tight frame's solve strays from the trusted render ``ENSEMBLE_STRAY`` times more
 (:func:`lfcl.pipeline.ensemble_choice`).  This bench caches each member's solve by its input
 and scores the output with the authors' solve weighted ``w`` and the tight frame's ``1 - w``
 (``--weights``: 1 the authors' frame alone, 0 the tight frame alone, each at ``best``'s
-iterations; "stray": ``best``'s choice), and records each block's strays
+iterations; "stray": ``best``'s choice; "stray:W": the same with the authors' weight W where
+the rule fires), and records each block's strays
 (:func:`lfcl.pipeline.render_stray`, authors / tight).  Every weight after the first reuses
 the cached solves, so a band costs one ``best`` run.  Bands: ``bench/keep.py``'s
 (``scene:rate``, ``band/scene/y0:rate``, ``column/j:rate``).  What it found (README "What the
 guide changes", "Two frames"): which member is better depends on the scene, not on the
-frame's scales J; where the tight frame strays much further from the render it is the worse.
+frame's scales J; where the tight frame strays much further from the render it is the worse,
+though the mean can still beat the better member there.
 
     python bench/ensemble.py                       # five central rate >= 4 bands
+    python bench/ensemble.py --cases band/stanford_amethyst_row00/752:8 --weights stray,0.5,1,0,stray:1
     python bench/ensemble.py --cases band/stanford_amethyst_row00/240:8,column/3:4 --out bench/out/ens.json
 """
 
@@ -67,8 +70,9 @@ def mixed_solve(self, block) -> np.ndarray:
     if block.guidance is not None and _WEIGHT[0] == _WEIGHTS_RUN[0]:
         _STRAYS.append([self.plan.scales] + [lfcl.pipeline.render_stray(s, block.guidance, self.plan) for s in solved])
     w = _WEIGHT[0]
-    if w == "stray":
-        return lfcl.pipeline.ensemble_choice(solved, block.guidance, self.plan)
+    if isinstance(w, str):  # "stray" (best's choice) or "stray:W" (W the authors' weight where it fires)
+        first = float(w.split(":")[1]) if ":" in w else lfcl.pipeline.ENSEMBLE_STRAY_WEIGHT
+        return lfcl.pipeline.ensemble_choice(solved, block.guidance, self.plan, first)
     return w * solved[0] + (1 - w) * solved[1]
 
 
@@ -80,14 +84,15 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", default="synthetic:4,hci_backgammon_row4:4,lytro_2067_row05:4,hci_tower_row4:4,"
                                        "stanford_amethyst_row00:8")
-    ap.add_argument("--weights", default=WEIGHTS, help="the authors' solve's weights, comma-separated (0.5: the mean; "
-                                                       "stray: best's choice)")
+    ap.add_argument("--weights", default=WEIGHTS,
+                    help="the authors' solve's weights, comma-separated (0.5: the mean; stray: best's choice; "
+                         "stray:W: W the authors' weight where the rule fires)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench" / "out" / "ensemble.json")
     args = ap.parse_args(argv)
     if not DATA.is_dir():
         print(f"{DATA} not found: this bench needs ../shared/data", file=sys.stderr)
         return 1
-    weights = [w if w == "stray" else float(w) for w in args.weights.split(",")]
+    weights = [w if w.startswith("stray") else float(w) for w in args.weights.split(",")]
     _WEIGHTS_RUN[:] = weights[:1]
     lfcl.pipeline.RowPass.solve = mixed_solve
     started = time.perf_counter()

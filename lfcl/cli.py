@@ -164,8 +164,8 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
                    help="pre/post-shear interpolation (default: the preset's, lanczos6)")
     g.add_argument("--frame", choices=list(FRAMES),
                    help="authors: the published construction; tight: lfcl's frame fitted to the range; ensemble: "
-                        "the mean of both solves, guided the authors' alone where the tight one strays from the render "
-                        "(default: the preset's; best: ensemble, else authors)")
+                        "the mean of both solves, guided 3:1 for the authors' where the tight one strays from the "
+                        "render (default: the preset's; best: ensemble, else authors)")
     g.add_argument("--frame-fit", choices=list(FRAME_FITS), default=None,
                    help="scene: one frame for the whole disparity range; band: each band of rows the smallest "
                         "frame its own disparity maps need (guided solve); window: also each window along x "

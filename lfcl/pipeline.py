@@ -173,7 +173,7 @@ class RowPass:
     def solve(self, block: Block) -> np.ndarray:
         """The solved EPIs; with several frames (an ensemble) the mean of their solves (the
         solves' errors are partly independent, and every later step is linear but the clip),
-        or, guided, the first frame's alone where another strays from the render
+        or, guided, weighted toward the first frame's where another strays from the render
         (:func:`ensemble_choice`)."""
         members = self.spectra if isinstance(self.spectra, list) else [self.spectra]
         solved = [self._solve_with(spectra, block) for spectra in members]
@@ -191,12 +191,17 @@ class RowPass:
         return solved
 
 
-# An ensemble's later frames are dropped from a block where their solve strays from the trusted
-# render this many times more than the first frame's (render_stray). best's members scored apart
-# (python bench/ensemble.py, README "Two frames"): the tight frame strays 0.07-1.25x the authors'
-# frame's on the bands where it is the better one (synthetic, Backgammon, Lytro x4) and 1.21-1.71x
-# on Amethyst x8's, where it is 0.70 dB worse and the mean cost best 0.16 against balanced
+# An ensemble's later frames lose weight in a block where their solve strays from the trusted
+# render this many times more than the first frame's (render_stray): the first frame then takes
+# ENSEMBLE_STRAY_WEIGHT of it instead of the mean's share. best's members scored apart (python
+# bench/ensemble.py, README "Two frames"): the tight frame strays 0.07-1.41x the authors' frame's
+# on the bands where it is the better one or the mean is best (synthetic, Backgammon, Lytro, Tower,
+# one of Amethyst's), and 1.47-2.83x on the Amethyst bands where it is the worse. Where the rule
+# fires the authors' frame at 0.75 gained +0.130 / +0.022 / +0.005 dB over the mean on the three
+# bands it fired on (Amethyst x8 central, rows 752:784 at x8 and x4); the authors' alone gained
+# +0.183 on the first but lost 0.030 / 0.009 on the others
 ENSEMBLE_STRAY = 1.5
+ENSEMBLE_STRAY_WEIGHT = 0.75
 
 
 def render_stray(solved: np.ndarray, guidance: tuple[np.ndarray, np.ndarray], plan: EPIPlan) -> float:
@@ -212,16 +217,19 @@ def render_stray(solved: np.ndarray, guidance: tuple[np.ndarray, np.ndarray], pl
 
 
 def ensemble_choice(solved: list[np.ndarray], guidance: tuple[np.ndarray, np.ndarray] | None,
-                    plan: EPIPlan) -> np.ndarray:
+                    plan: EPIPlan, stray_weight: float = ENSEMBLE_STRAY_WEIGHT) -> np.ndarray:
     """One block's solve from its frames' solves (the first is the reference frame): the mean,
-    or, guided, the first alone where another strays ENSEMBLE_STRAY times more from the
-    render than the first does."""
+    or, guided, where another strays ENSEMBLE_STRAY times more from the render than the first
+    does, the first weighted ``stray_weight`` against the mean of the others (1: the first alone)."""
     if len(solved) == 1:
         return solved[0]
     if guidance is not None:
         first = render_stray(solved[0], guidance, plan)
         if any(render_stray(s, guidance, plan) > ENSEMBLE_STRAY * first for s in solved[1:]):
-            return solved[0]
+            if stray_weight >= 1.0:
+                return solved[0]
+            others = sum(solved[2:], solved[1].copy()) / (len(solved) - 1)
+            return stray_weight * solved[0] + (1.0 - stray_weight) * others
     return sum(solved[1:], solved[0].copy()) / len(solved)
 
 

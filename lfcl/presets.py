@@ -88,7 +88,7 @@ def preset_iterations(quality: str, method: str, scales: int, guided: bool = Fal
 def preset(quality: str, method: str, scales: int, guided: bool) -> Preset:
     """The preset's iterations, first threshold level, shear interpolation, frame ("best"
     guided: the mean of the solves with the authors' frame and lfcl's tight frame, or the
-    authors' alone where the tight frame's solve strays from the render,
+    authors' weighted 3:1 where the tight frame's solve strays from the render,
     :func:`lfcl.pipeline.ensemble_choice`) and frame
     fit (every guided preset: each band of rows the smallest frame its own maps need, measured
     against the scene's frame on the 11 cases of bench/tradeoff.py, README: for "fast" on the

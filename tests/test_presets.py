@@ -93,9 +93,9 @@ def test_guided_presets_fit_frames_per_band():
     assert preset("balanced", "dore", 4, guided=False).frame_fit == "scene"  # band frames need the maps
 
 
-def test_best_drops_a_frame_whose_solve_strays_from_the_render():
+def test_best_trusts_a_frame_less_where_its_solve_strays_from_the_render():
     from lfcl.epi import plan_epis
-    from lfcl.pipeline import ENSEMBLE_STRAY, ensemble_choice, render_stray
+    from lfcl.pipeline import ENSEMBLE_STRAY, ENSEMBLE_STRAY_WEIGHT, ensemble_choice, render_stray
 
     plan = plan_epis(3, 32, 4, 0.0, 4.0)
     rng = np.random.default_rng(0)
@@ -107,7 +107,9 @@ def test_best_drops_a_frame_whose_solve_strays_from_the_render():
     astray = values + 0.02 * rng.standard_normal(shape).astype(np.float32)
     guidance = (values, weight)
     assert render_stray(astray, guidance, plan) > ENSEMBLE_STRAY * render_stray(authors, guidance, plan)
-    np.testing.assert_array_equal(ensemble_choice([authors, astray], guidance, plan), authors)
+    np.testing.assert_allclose(ensemble_choice([authors, astray], guidance, plan),
+                               ENSEMBLE_STRAY_WEIGHT * authors + (1 - ENSEMBLE_STRAY_WEIGHT) * astray, rtol=1e-6)
+    np.testing.assert_array_equal(ensemble_choice([authors, astray], guidance, plan, stray_weight=1.0), authors)
     np.testing.assert_allclose(ensemble_choice([authors, close], guidance, plan), (authors + close) / 2, rtol=1e-6)
     # unguided (no render to measure against): always the mean
     np.testing.assert_allclose(ensemble_choice([authors, astray], None, plan), (authors + astray) / 2, rtol=1e-6)
