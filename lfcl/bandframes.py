@@ -22,12 +22,14 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import OrderedDict
+from types import SimpleNamespace
 from typing import Callable
 
 import numpy as np
 
 from .epi import EPIPlan
 from .options import Options
+from .pipeline import ensemble_details
 
 __all__ = ["band_range", "plan_key", "solver_key", "BandFrames"]
 
@@ -86,6 +88,7 @@ class BandFrames:
         if scene_pass is not None:  # the caller's row pass for the scene's plan, reused by bands that need it
             self._passes[plan_key(*scene_plan)] = scene_pass
         self.scales_used: dict[int, int] = {}  # J -> bands solved with it
+        self._retired = {"ensemble_blocks": 0, "ensemble_strayed": 0}  # counts of passes dropped from the cache
 
     def fit_band(self, maps: np.ndarray) -> tuple[EPIPlan, Options]:
         plan, settings = self.fit(band_range(maps, self.scene))
@@ -108,9 +111,12 @@ class BandFrames:
             shared = solver_key(key)
             solver = next((p.solver for k, p in self._passes.items() if solver_key(k) == shared), None)
             while len(self._passes) >= self.keep:
-                self._passes.popitem(last=False)
+                dropped = self._passes.popitem(last=False)[1]
+                for name in self._retired:
+                    self._retired[name] += getattr(dropped, name, 0)
             self._passes[key] = self.build(plan, settings, solver)
         return self._passes[key]
 
     def details(self) -> dict:
-        return {"frame_fit": "band", "bands_per_scales": {f"J={j}": k for j, k in sorted(self.scales_used.items())}}
+        return {"frame_fit": "band", "bands_per_scales": {f"J={j}": k for j, k in sorted(self.scales_used.items())},
+                **ensemble_details(list(self._passes.values()) + [SimpleNamespace(**self._retired)])}

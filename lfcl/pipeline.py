@@ -24,8 +24,8 @@ from .guide import DenseRender, GuideOptions, change_weight, render_dense
 from .lenslet import add_shared_detail
 from .shearlets import FrameSpectra
 
-__all__ = ["RowPass", "Block", "run_blocks", "ensemble_choice", "render_stray", "ENSEMBLE_STRAY", "to_float",
-           "from_float", "RGB_TO_YCC", "YCC_TO_RGB"]
+__all__ = ["RowPass", "Block", "run_blocks", "ensemble_choice", "ensemble_details", "render_stray", "stray_fires",
+           "ENSEMBLE_STRAY", "ENSEMBLE_STRAY_WEIGHT", "to_float", "from_float", "RGB_TO_YCC", "YCC_TO_RGB"]
 
 # BT.601 full-range luma/chroma (an orthogonal-enough basis that Y carries most of the detail)
 RGB_TO_YCC = np.array([[0.299, 0.587, 0.114], [-0.168736, -0.331264, 0.5], [0.5, -0.418688, -0.081312]],
@@ -90,6 +90,8 @@ class RowPass:
         self.pre = plan.pre_shear_positions()
         self.post = plan.post_shear_positions()
         self.dense_pos = plan.dense_shear_positions()
+        self.ensemble_blocks = 0  # blocks solved with several frames
+        self.ensemble_strayed = 0  # of them, those where a later frame strayed (ensemble_choice)
 
     def for_band(self, maps: np.ndarray | None) -> RowPass:
         """The row pass for a band: this one (see :class:`lfcl.bandframes.BandFrames` for frames
@@ -177,7 +179,16 @@ class RowPass:
         (:func:`ensemble_choice`)."""
         members = self.spectra if isinstance(self.spectra, list) else [self.spectra]
         solved = [self._solve_with(spectra, block) for spectra in members]
-        return ensemble_choice(solved, block.guidance, self.plan)
+        if len(solved) == 1:
+            return solved[0]
+        strayed = block.guidance is not None and stray_fires(solved, block.guidance, self.plan)
+        self.ensemble_blocks += 1
+        self.ensemble_strayed += strayed
+        return ensemble_choice(solved, block.guidance, self.plan, strayed=strayed)
+
+    def details(self) -> dict:
+        """For the manifest: how many blocks an ensemble solved, and in how many the rule fired."""
+        return ensemble_details([self])
 
     def _solve_with(self, spectra: FrameSpectra, block: Block) -> np.ndarray:
         if self.chroma_solver is None:
@@ -216,21 +227,36 @@ def render_stray(solved: np.ndarray, guidance: tuple[np.ndarray, np.ndarray], pl
     return float((w * np.square(solved[:, rows] - values[:, rows])).sum()) / total if total > 0 else 0.0
 
 
+def stray_fires(solved: list[np.ndarray], guidance: tuple[np.ndarray, np.ndarray], plan: EPIPlan) -> bool:
+    """Whether a later frame's solve strays ENSEMBLE_STRAY times more from the render than the first's."""
+    first = render_stray(solved[0], guidance, plan)
+    return any(render_stray(s, guidance, plan) > ENSEMBLE_STRAY * first for s in solved[1:])
+
+
 def ensemble_choice(solved: list[np.ndarray], guidance: tuple[np.ndarray, np.ndarray] | None,
-                    plan: EPIPlan, stray_weight: float = ENSEMBLE_STRAY_WEIGHT) -> np.ndarray:
+                    plan: EPIPlan, stray_weight: float = ENSEMBLE_STRAY_WEIGHT,
+                    strayed: bool | None = None) -> np.ndarray:
     """One block's solve from its frames' solves (the first is the reference frame): the mean,
     or, guided, where another strays ENSEMBLE_STRAY times more from the render than the first
-    does, the first weighted ``stray_weight`` against the mean of the others (1: the first alone)."""
+    does (:func:`stray_fires`, or ``strayed`` when the caller has tested it), the first weighted
+    ``stray_weight`` against the mean of the others (1: the first alone)."""
     if len(solved) == 1:
         return solved[0]
-    if guidance is not None:
-        first = render_stray(solved[0], guidance, plan)
-        if any(render_stray(s, guidance, plan) > ENSEMBLE_STRAY * first for s in solved[1:]):
-            if stray_weight >= 1.0:
-                return solved[0]
-            others = sum(solved[2:], solved[1].copy()) / (len(solved) - 1)
-            return stray_weight * solved[0] + (1.0 - stray_weight) * others
+    if strayed is None:
+        strayed = guidance is not None and stray_fires(solved, guidance, plan)
+    if strayed:
+        if stray_weight >= 1.0:
+            return solved[0]
+        others = sum(solved[2:], solved[1].copy()) / (len(solved) - 1)
+        return stray_weight * solved[0] + (1.0 - stray_weight) * others
     return sum(solved[1:], solved[0].copy()) / len(solved)
+
+
+def ensemble_details(passes: Iterable[Any]) -> dict:
+    """The manifest's ensemble counts over row passes (nothing where none solved with several frames)."""
+    blocks = sum(getattr(p, "ensemble_blocks", 0) for p in passes)
+    strayed = sum(getattr(p, "ensemble_strayed", 0) for p in passes)
+    return {"ensemble_blocks": blocks, "ensemble_blocks_strayed": strayed} if blocks else {}
 
 
 def run_blocks(row_pass: Any, bands: Iterable[tuple[int, int]], load: Callable[[int, int], tuple],

@@ -62,7 +62,10 @@ def test_the_command_line_fits_frames_per_band_and_takes_the_presets_frame(tmp_p
     # --quality best solves with the preset's two frames unless --frame says otherwise
     out = tmp_path / "best"
     assert main(["reconstruct", str(folder), "-o", str(out), "--quality", "best", "--rows", "8:16"] + args) == 0
-    assert json.loads((out / "manifest.json").read_text())["parameters"]["frame"] == "ensemble"
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["parameters"]["frame"] == "ensemble"
+    assert manifest["details"]["ensemble_blocks"] >= 1  # and in how many of them the stray rule fired:
+    assert 0 <= manifest["details"]["ensemble_blocks_strayed"] <= manifest["details"]["ensemble_blocks"]
 
 
 def test_row_passes_whose_plans_differ_only_in_range_share_a_solver():

@@ -120,3 +120,12 @@ def test_best_trusts_a_frame_less_where_its_solve_strays_from_the_render():
     untrusted = weight.copy()
     untrusted[:, plan.top + 1] = 0.0
     assert render_stray(far, (values, untrusted), plan) == render_stray(authors, (values, untrusted), plan)
+
+
+def test_the_manifest_counts_the_ensembles_blocks(inputs):
+    info = lfcl.reconstruct_with_info(inputs, 2, disparity=(0, 6), quality="best", backend="numpy")
+    assert info.settings is not None and info.settings.frame == "ensemble"
+    blocks, strayed = info.details["ensemble_blocks"], info.details["ensemble_blocks_strayed"]
+    assert blocks >= 1 and 0 <= strayed <= blocks
+    single = lfcl.reconstruct_with_info(inputs, 2, disparity=(0, 6), quality="balanced", backend="numpy")
+    assert "ensemble_blocks" not in single.details
