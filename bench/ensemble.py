@@ -23,7 +23,6 @@ though the mean can still beat the better member there.
 from __future__ import annotations
 
 import argparse
-import hashlib
 import sys
 import time
 from pathlib import Path
@@ -34,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from keep import load  # noqa: E402
+from keep import input_digest, load  # noqa: E402
 from quality import score, write_cases  # noqa: E402
 from tradeoff import DATA  # noqa: E402
 
@@ -49,30 +48,27 @@ _STRAYS: list = []  # (J, authors' stray, tight frame's stray) per block of the 
 _WEIGHTS_RUN: list = ["stray"]  # the first weight scored: the run that solves
 
 
-def _key(block, member: int, channels: int) -> tuple:
-    digest = hashlib.sha1(np.ascontiguousarray(block.data).tobytes())
-    for part in block.guidance or ():
-        digest.update(np.ascontiguousarray(part).tobytes())
-    return digest.hexdigest(), member, channels
-
-
 def mixed_solve(self, block) -> np.ndarray:
     """RowPass.solve with each member's solve cached and the two mixed by the weight now scored."""
     members = self.spectra if isinstance(self.spectra, list) else [self.spectra]
     solved = []
     for i, spectra in enumerate(members):
-        key = _key(block, i, spectra.channels)
+        key = (input_digest(block.data, block.guidance), i, spectra.channels)
         if key not in _CACHE:
             _CACHE[key] = _SOLVE_WITH(self, spectra, block)
         solved.append(_CACHE[key])
     if len(solved) == 1:
         return solved[0].copy()
-    if block.guidance is not None and _WEIGHT[0] == _WEIGHTS_RUN[0]:
-        _STRAYS.append([self.plan.scales] + [lfcl.pipeline.render_stray(s, block.guidance, self.plan) for s in solved])
     w = _WEIGHT[0]
-    if isinstance(w, str):  # "stray" (best's choice) or "stray:W" (W the authors' weight where it fires)
+    first_run, by_rule = w == _WEIGHTS_RUN[0], isinstance(w, str)
+    strays = None
+    if block.guidance is not None and (first_run or by_rule):
+        strays = [lfcl.pipeline.render_stray(s, block.guidance, self.plan) for s in solved]
+        if first_run:
+            _STRAYS.append([self.plan.scales] + strays)
+    if by_rule:  # "stray" (best's choice) or "stray:W" (W the authors' weight where it fires)
         first = float(w.split(":")[1]) if ":" in w else lfcl.pipeline.ENSEMBLE_STRAY_WEIGHT
-        return lfcl.pipeline.ensemble_choice(solved, block.guidance, self.plan, first)
+        return lfcl.pipeline.ensemble_choice(solved, strays is not None and lfcl.pipeline.stray_fires(strays), first)
     return w * solved[0] + (1 - w) * solved[1]
 
 

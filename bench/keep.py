@@ -56,12 +56,17 @@ _CACHE: dict[str, np.ndarray] = {}
 _SOLVE = lfcl.engine.OpenCLSolver.solve
 
 
-def cached_solve(self, data, spectra, guide=None):
-    """The OpenCL solve, once per distinct input (data and guidance) in this run."""
+def input_digest(data: np.ndarray, guide=None) -> str:
+    """A solve's input (EPIs and guidance) as a key for the benches' solve caches."""
     key = hashlib.sha1(np.ascontiguousarray(data).tobytes())
     for part in guide or ():
         key.update(np.ascontiguousarray(part).tobytes())
-    digest = key.hexdigest()
+    return key.hexdigest()
+
+
+def cached_solve(self, data, spectra, guide=None):
+    """The OpenCL solve, once per distinct input (data and guidance) in this run."""
+    digest = input_digest(data, guide)
     if digest not in _CACHE:
         _CACHE[digest] = _SOLVE(self, data, spectra, guide)
     return _CACHE[digest].copy()

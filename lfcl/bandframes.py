@@ -22,7 +22,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import OrderedDict
-from types import SimpleNamespace
 from typing import Callable
 
 import numpy as np
@@ -88,7 +87,7 @@ class BandFrames:
         if scene_pass is not None:  # the caller's row pass for the scene's plan, reused by bands that need it
             self._passes[plan_key(*scene_plan)] = scene_pass
         self.scales_used: dict[int, int] = {}  # J -> bands solved with it
-        self._retired = {"ensemble_blocks": 0, "ensemble_strayed": 0}  # counts of passes dropped from the cache
+        self._dropped = [0, 0]  # ensemble blocks and strayed ones of the row passes dropped from the cache
 
     def fit_band(self, maps: np.ndarray) -> tuple[EPIPlan, Options]:
         plan, settings = self.fit(band_range(maps, self.scene))
@@ -112,11 +111,12 @@ class BandFrames:
             solver = next((p.solver for k, p in self._passes.items() if solver_key(k) == shared), None)
             while len(self._passes) >= self.keep:
                 dropped = self._passes.popitem(last=False)[1]
-                for name in self._retired:
-                    self._retired[name] += getattr(dropped, name, 0)
+                self._dropped[0] += dropped.ensemble_blocks
+                self._dropped[1] += dropped.ensemble_strayed
             self._passes[key] = self.build(plan, settings, solver)
         return self._passes[key]
 
     def details(self) -> dict:
         return {"frame_fit": "band", "bands_per_scales": {f"J={j}": k for j, k in sorted(self.scales_used.items())},
-                **ensemble_details(list(self._passes.values()) + [SimpleNamespace(**self._retired)])}
+                **ensemble_details(self._dropped[0] + sum(p.ensemble_blocks for p in self._passes.values()),
+                                   self._dropped[1] + sum(p.ensemble_strayed for p in self._passes.values()))}

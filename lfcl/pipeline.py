@@ -181,14 +181,15 @@ class RowPass:
         solved = [self._solve_with(spectra, block) for spectra in members]
         if len(solved) == 1:
             return solved[0]
-        strayed = block.guidance is not None and stray_fires(solved, block.guidance, self.plan)
+        strayed = block.guidance is not None and stray_fires([render_stray(s, block.guidance, self.plan)
+                                                              for s in solved])
         self.ensemble_blocks += 1
         self.ensemble_strayed += strayed
-        return ensemble_choice(solved, block.guidance, self.plan, strayed=strayed)
+        return ensemble_choice(solved, strayed)
 
     def details(self) -> dict:
         """For the manifest: how many blocks an ensemble solved, and in how many the rule fired."""
-        return ensemble_details([self])
+        return ensemble_details(self.ensemble_blocks, self.ensemble_strayed)
 
     def _solve_with(self, spectra: FrameSpectra, block: Block) -> np.ndarray:
         if self.chroma_solver is None:
@@ -227,23 +228,19 @@ def render_stray(solved: np.ndarray, guidance: tuple[np.ndarray, np.ndarray], pl
     return float((w * np.square(solved[:, rows] - values[:, rows])).sum()) / total if total > 0 else 0.0
 
 
-def stray_fires(solved: list[np.ndarray], guidance: tuple[np.ndarray, np.ndarray], plan: EPIPlan) -> bool:
-    """Whether a later frame's solve strays ENSEMBLE_STRAY times more from the render than the first's."""
-    first = render_stray(solved[0], guidance, plan)
-    return any(render_stray(s, guidance, plan) > ENSEMBLE_STRAY * first for s in solved[1:])
+def stray_fires(strays: list[float]) -> bool:
+    """Whether a later frame's solve strays ENSEMBLE_STRAY times more from the render than the
+    first's (``strays``: each frame's :func:`render_stray`, the first frame's first)."""
+    return any(s > ENSEMBLE_STRAY * strays[0] for s in strays[1:])
 
 
-def ensemble_choice(solved: list[np.ndarray], guidance: tuple[np.ndarray, np.ndarray] | None,
-                    plan: EPIPlan, stray_weight: float = ENSEMBLE_STRAY_WEIGHT,
-                    strayed: bool | None = None) -> np.ndarray:
+def ensemble_choice(solved: list[np.ndarray], strayed: bool, stray_weight: float = ENSEMBLE_STRAY_WEIGHT
+                    ) -> np.ndarray:
     """One block's solve from its frames' solves (the first is the reference frame): the mean,
-    or, guided, where another strays ENSEMBLE_STRAY times more from the render than the first
-    does (:func:`stray_fires`, or ``strayed`` when the caller has tested it), the first weighted
+    or where another strayed from the render (:func:`stray_fires`) the first weighted
     ``stray_weight`` against the mean of the others (1: the first alone)."""
     if len(solved) == 1:
         return solved[0]
-    if strayed is None:
-        strayed = guidance is not None and stray_fires(solved, guidance, plan)
     if strayed:
         if stray_weight >= 1.0:
             return solved[0]
@@ -252,10 +249,8 @@ def ensemble_choice(solved: list[np.ndarray], guidance: tuple[np.ndarray, np.nda
     return sum(solved[1:], solved[0].copy()) / len(solved)
 
 
-def ensemble_details(passes: Iterable[Any]) -> dict:
-    """The manifest's ensemble counts over row passes (nothing where none solved with several frames)."""
-    blocks = sum(getattr(p, "ensemble_blocks", 0) for p in passes)
-    strayed = sum(getattr(p, "ensemble_strayed", 0) for p in passes)
+def ensemble_details(blocks: int, strayed: int) -> dict:
+    """The manifest's ensemble counts (nothing where no block was solved with several frames)."""
     return {"ensemble_blocks": blocks, "ensemble_blocks_strayed": strayed} if blocks else {}
 
 

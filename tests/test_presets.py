@@ -95,7 +95,7 @@ def test_guided_presets_fit_frames_per_band():
 
 def test_best_trusts_a_frame_less_where_its_solve_strays_from_the_render():
     from lfcl.epi import plan_epis
-    from lfcl.pipeline import ENSEMBLE_STRAY, ENSEMBLE_STRAY_WEIGHT, ensemble_choice, render_stray
+    from lfcl.pipeline import ENSEMBLE_STRAY, ENSEMBLE_STRAY_WEIGHT, ensemble_choice, render_stray, stray_fires
 
     plan = plan_epis(3, 32, 4, 0.0, 4.0)
     rng = np.random.default_rng(0)
@@ -106,13 +106,19 @@ def test_best_trusts_a_frame_less_where_its_solve_strays_from_the_render():
     close = values + 0.011 * rng.standard_normal(shape).astype(np.float32)
     astray = values + 0.02 * rng.standard_normal(shape).astype(np.float32)
     guidance = (values, weight)
+
+    def strayed(solved):
+        return stray_fires([render_stray(s, guidance, plan) for s in solved])
+
     assert render_stray(astray, guidance, plan) > ENSEMBLE_STRAY * render_stray(authors, guidance, plan)
-    np.testing.assert_allclose(ensemble_choice([authors, astray], guidance, plan),
+    assert strayed([authors, astray]) and not strayed([authors, close])
+    np.testing.assert_allclose(ensemble_choice([authors, astray], strayed([authors, astray])),
                                ENSEMBLE_STRAY_WEIGHT * authors + (1 - ENSEMBLE_STRAY_WEIGHT) * astray, rtol=1e-6)
-    np.testing.assert_array_equal(ensemble_choice([authors, astray], guidance, plan, stray_weight=1.0), authors)
-    np.testing.assert_allclose(ensemble_choice([authors, close], guidance, plan), (authors + close) / 2, rtol=1e-6)
-    # unguided (no render to measure against): always the mean
-    np.testing.assert_allclose(ensemble_choice([authors, astray], None, plan), (authors + astray) / 2, rtol=1e-6)
+    np.testing.assert_array_equal(ensemble_choice([authors, astray], True, stray_weight=1.0), authors)
+    np.testing.assert_allclose(ensemble_choice([authors, close], strayed([authors, close])), (authors + close) / 2,
+                               rtol=1e-6)
+    # unguided (no render to measure against: RowPass.solve passes strayed=False): always the mean
+    np.testing.assert_allclose(ensemble_choice([authors, astray], False), (authors + astray) / 2, rtol=1e-6)
     # the render's confidence weights the stray: where it is 0 a solve may differ freely
     far = authors.copy()
     assert plan.top + 1 not in plan.known_rows
