@@ -228,7 +228,9 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--border", type=_nonnegative_int, default=0, help="crop this many pixels at each image edge")
     e.add_argument("--json", action="store_true", help="print the figures as one JSON object")
 
-    sub.add_parser("devices", help="list OpenCL platforms and devices")
+    dv = sub.add_parser("devices", help="list OpenCL platforms and devices")
+    dv.add_argument("--check", action="store_true",
+                    help="build and run a test kernel on each device and say which one lfcl picks by default")
 
     v = sub.add_parser("preview", help="an animated sweep through an output's views and an EPI picture")
     v.add_argument("output", help="folder written by 'lfcl reconstruct'")
@@ -683,10 +685,14 @@ def cmd_evaluate(args) -> int:
 
 
 def cmd_devices(args) -> int:
-    from .device import list_devices
+    from .device import NoOpenCLError, get_queue, list_devices
 
-    text = list_devices()
-    print(text)
+    print(list_devices(check=args.check))
+    if args.check:
+        try:
+            print(f"default: {get_queue().device.name.strip()}")
+        except NoOpenCLError as exc:
+            print(f"default: none ({exc})")
     return 0
 
 

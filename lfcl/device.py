@@ -1,9 +1,10 @@
 """OpenCL device selection, the pyopencl way.
 
 ``get_queue(device)`` accepts None (honour ``PYOPENCL_CTX``, else the first GPU, else a CPU
-device), a string (an index pair ``"0:1"`` like ``PYOPENCL_CTX``, a device type ``"cpu"``,
-``"gpu"`` or ``"accelerator"`` (``"gpu:1"``: the second GPU), or a case-insensitive substring
-of the platform or device name), a ``cl.Device``, a ``cl.Context`` or a ``cl.CommandQueue``.
+device, passing over any that cannot run a test kernel), a string (an index pair ``"0:1"``
+like ``PYOPENCL_CTX``, a device type ``"cpu"``, ``"gpu"`` or ``"accelerator"`` (``"gpu:1"``:
+the second GPU), or a case-insensitive substring of the platform or device name), a
+``cl.Device``, a ``cl.Context`` or a ``cl.CommandQueue``.
 It never prompts.
 
 Queues: lfcl makes one context and queue per device it is asked for by name, index or type
@@ -20,7 +21,7 @@ from typing import Any
 
 from .cache import register_clear
 
-__all__ = ["get_queue", "list_devices", "NoOpenCLError", "device_label", "has_fp64", "check_device"]
+__all__ = ["get_queue", "list_devices", "NoOpenCLError", "device_label", "has_fp64", "check_device", "device_problem"]
 
 _INSTALL_HINT = (
     "no OpenCL platform found. Install one: 'pip install \"pyopencl[pocl]\"' brings PoCL, a CPU "
@@ -83,8 +84,18 @@ def _select(spec: str | None):
     if not devices:
         raise NoOpenCLError(_install_hint())
     if spec is None:
-        gpus = [d for d in devices if d[3].type & cl.device_type.GPU]
-        return (gpus or devices)[0][3]
+        # GPUs first, then the rest in platform order; a device that cannot run a test kernel
+        # (a PoCL whose LLVM does not know this CPU, a driver without its linker) is passed over
+        gpus = [d for *_, d in devices if d.type & cl.device_type.GPU]
+        ordered = gpus + [d for *_, d in devices if not d.type & cl.device_type.GPU]
+        problems = []
+        for dev in ordered:
+            problem = device_problem(dev)
+            if problem is None:
+                return dev
+            problems.append(problem)
+        raise NoOpenCLError(problems[0] if len(problems) == 1 else
+                            f"none of the {len(problems)} OpenCL devices runs a test kernel; the first: {problems[0]}")
     text = spec.strip()
     parts = text.split(":")
     kind = parts[0].lower()
@@ -150,22 +161,48 @@ sys.exit(0 if np.array_equal(out, 2 * a) else 3)
 _CHECKED: set = set()
 
 
-def check_device(queue) -> None:
-    """Build and run a tiny kernel on the queue's device in a subprocess, once per device and
-    driver (remembered in the disk cache): PoCL links kernels with the system linker, and on a
-    machine without binutils/gcc the first launch aborts the whole process with no Python
-    exception.  A failure becomes a NoOpenCLError naming the fix."""
+_PROBLEMS: dict = {}  # device key -> why it failed the test kernel (this process only)
+
+
+def _device_key(dev) -> str:
+    from . import __version__
+
+    return f"{device_label(dev)} / lfcl {__version__}"
+
+
+def _failure_hint(dev, err: str) -> str:
+    pocl = "pocl" in dev.platform.name.lower() or "portable" in dev.platform.name.lower()
+    if pocl and "unknown target CPU" in err:
+        import re
+
+        found = re.findall(r"PoCL [^ ]+|LLVM [^ ,]+", dev.platform.version)
+        return (f"this PoCL ({', '.join(found) or dev.platform.version.strip()}) is older than the CPU: its LLVM "
+                "does not know it; "
+                "install a newer PoCL beside it (e.g. 'apt-get install pocl-opencl-icd' on Debian/Ubuntu), "
+                "which lfcl then picks by default")
+    if pocl:
+        return "PoCL compiles kernels with the system's linker: install gcc and binutils (e.g. 'apt-get install gcc')"
+    return "check the device's OpenCL driver"
+
+
+def device_problem(dev) -> str | None:
+    """None if the device builds and runs a tiny kernel, else a one-line error naming the fix.
+
+    The kernel runs in a subprocess, once per device and driver: PoCL links kernels with the
+    system linker, and on a machine without binutils/gcc the first launch aborts the whole
+    process with no Python exception; a PoCL whose LLVM predates the CPU fails to build at all.
+    A pass is remembered in the disk cache, a failure for this process."""
     import json
     import subprocess
     import sys
 
-    from . import __version__
     from .cache import cache_dir
 
-    dev = queue.device
-    key = f"{device_label(dev)} / lfcl {__version__}"
+    key = _device_key(dev)
     if key in _CHECKED or os.environ.get("LFCL_SKIP_DEVICE_CHECK"):
-        return
+        return None
+    if key in _PROBLEMS:
+        return _PROBLEMS[key]
     marker = cache_dir() / "devices-ok.json"
     try:
         known = set(json.loads(marker.read_text()))
@@ -173,7 +210,7 @@ def check_device(queue) -> None:
         known = set()
     if key in known:
         _CHECKED.add(key)
-        return
+        return None
     platforms = _cl().get_platforms()
     pi = [p.int_ptr for p in platforms].index(dev.platform.int_ptr)
     di = [d.int_ptr for d in dev.platform.get_devices()].index(dev.int_ptr)
@@ -184,13 +221,12 @@ def check_device(queue) -> None:
     except subprocess.TimeoutExpired:
         code, err = -1, "timed out after 300 s"
     if code != 0:
-        tail = " ".join(err.strip().splitlines()[-2:])[-300:]
-        hint = ("PoCL compiles kernels with the system's linker: install gcc and binutils (e.g. 'apt-get install gcc')"
-                if "pocl" in dev.platform.name.lower() or "portable" in dev.platform.name.lower()
-                else "check the device's OpenCL driver")
-        detail = f": {tail}" if tail else ""
-        raise NoOpenCLError(f"device {dev.name.strip()!r} failed a test kernel (exit {code}{detail}); {hint}, "
-                            "or use --backend numpy")
+        lines = [line.strip() for line in err.strip().splitlines() if line.strip()]
+        said = [line for line in lines if line.startswith("error:")] or lines[-2:]
+        detail = f": {' '.join(said)[-300:]}" if said else ""
+        _PROBLEMS[key] = (f"device {dev.name.strip()!r} ({pi}:{di}) failed a test kernel (exit {code}{detail}); "
+                          f"{_failure_hint(dev, err)}, or use --backend numpy")
+        return _PROBLEMS[key]
     _CHECKED.add(key)
     try:
         marker.parent.mkdir(parents=True, exist_ok=True)
@@ -199,6 +235,15 @@ def check_device(queue) -> None:
         os.replace(tmp, marker)
     except OSError:
         pass
+    return None
+
+
+def check_device(queue) -> None:
+    """Raise a NoOpenCLError naming the fix if the queue's device cannot run a test kernel
+    (:func:`device_problem`)."""
+    problem = device_problem(queue.device)
+    if problem is not None:
+        raise NoOpenCLError(problem)
 
 
 def has_fp64(device) -> bool:
@@ -211,8 +256,9 @@ def device_label(device) -> str:
     return f"{device.platform.name.strip()} / {device.name.strip()} / {device.driver_version.strip()}"
 
 
-def list_devices() -> str:
-    """A table of the OpenCL platforms and devices, for ``lfcl devices``."""
+def list_devices(check: bool = False) -> str:
+    """A table of the OpenCL platforms and devices, for ``lfcl devices``; with ``check``, whether
+    each runs a test kernel (:func:`device_problem`)."""
     cl = _cl()
     lines = []
     for pi, p in enumerate(_platforms()):
@@ -228,4 +274,7 @@ def list_devices() -> str:
                 f"{d.max_compute_units} compute units, fp64 {'yes' if has_fp64(d) else 'no'}, "
                 f"driver {d.driver_version.strip()}"
             )
+            if check:
+                problem = device_problem(d)
+                lines.append("        works: yes" if problem is None else f"        works: no: {problem}")
     return "\n".join(lines)

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from .bandframes import plan_key, solver_key
+from .pipeline import ensemble_details
 from .windowframes import KEEP
 
 __all__ = ["local_cluster", "connect", "LfclWorker", "solve_bands", "solve_band"]
@@ -121,9 +122,17 @@ def solve_band(y0: int, y1: int, floats: np.ndarray, maps, plan, settings, chann
     else:
         row_pass = _row_pass(plan, settings, channels, data_range, sigma, backend)
         device = row_pass.solver.device_name
+    members = list({id(p): p for p in getattr(row_pass, "passes", [row_pass])}.values())  # windows may share one
+
+    def counts() -> tuple[int, int]:
+        return sum(p.ensemble_blocks for p in members), sum(p.ensemble_strayed for p in members)
+
+    before = counts()
     block = row_pass.prepare(y0, y1, floats, maps)
     band = row_pass.finish(block, row_pass.solve(block))
-    info = {"seconds": time.perf_counter() - t0, "pid": os.getpid(), "device": device}
+    after = counts()
+    info = {"seconds": time.perf_counter() - t0, "pid": os.getpid(), "device": device,
+            "ensemble": (after[0] - before[0], after[1] - before[1])}  # this band's, for the manifest
     return y0, y1, band.astype(np.float32), info
 
 
@@ -133,8 +142,8 @@ def solve_bands(client, todo: Sequence[tuple[int, int]], load: Callable, save: C
     """Solve ``todo`` bands on the cluster: ``load(y0, y1)`` gives (floats, maps), ``save(y0,
     y1, band)`` takes each result as it arrives; ``frames`` (a :class:`lfcl.bandframes.BandFrames` or
     :class:`lfcl.windowframes.WindowFrames`) fits each band's plan (or windows) here, before it
-    is sent.  Returns the time split (read, transfer and
-    wait, solve on the workers, write) for the manifest."""
+    is sent.  Returns the time split (read, transfer and wait, solve on the workers, write) and
+    the workers' ensemble counts (:func:`lfcl.pipeline.ensemble_details`) for the manifest."""
     from distributed import as_completed
 
     workers = max(1, len(client.scheduler_info().get("workers", {})))
@@ -142,6 +151,7 @@ def solve_bands(client, todo: Sequence[tuple[int, int]], load: Callable, save: C
     pending = list(todo)
     futures = as_completed()
     split: dict[str, Any] = {"read_seconds": 0.0, "write_seconds": 0.0, "worker_solve_seconds": 0.0, "bands_on": {}}
+    ensemble = [0, 0]  # blocks an ensemble solved, and those where best's stray rule fired
     start = time.perf_counter()
 
     def submit() -> None:
@@ -162,6 +172,7 @@ def solve_bands(client, todo: Sequence[tuple[int, int]], load: Callable, save: C
         split["worker_solve_seconds"] += info["seconds"]
         split["device"] = info["device"]
         split["bands_on"][str(info["pid"])] = split["bands_on"].get(str(info["pid"]), 0) + 1
+        ensemble = [a + b for a, b in zip(ensemble, info["ensemble"])]
         t0 = time.perf_counter()
         save(y0, y1, band)
         split["write_seconds"] += time.perf_counter() - t0
@@ -169,4 +180,5 @@ def solve_bands(client, todo: Sequence[tuple[int, int]], load: Callable, save: C
             submit()
     split["wall_seconds"] = time.perf_counter() - start
     split["workers"] = workers
+    split.update(ensemble_details(*ensemble))
     return {k: (round(v, 3) if isinstance(v, float) else v) for k, v in split.items()}

@@ -39,9 +39,26 @@ def _test_devices():
         return []
 
 
-TEST_DEVICES = _test_devices()
+def _working(devices):
+    """Without ``PYOPENCL_TEST``, the devices that run lfcl's test kernel (a PoCL whose LLVM
+    predates the CPU is passed over, as lfcl's default selection does); with it, all named."""
+    if os.environ.get("PYOPENCL_TEST"):
+        return devices, []
+    from lfcl.device import device_problem
+
+    problems = [(index, device_problem(device)) for index, device in devices]
+    return ([d for d, (_, problem) in zip(devices, problems) if problem is None],
+            [f"{index}: {problem}" for index, problem in problems if problem is not None])
+
+
+TEST_DEVICES, PASSED_OVER = _working(_test_devices())
 if TEST_DEVICES:
     os.environ["PYOPENCL_CTX"] = TEST_DEVICES[0][0]
+
+
+def pytest_report_header(config):
+    lines = [f"OpenCL test devices: {', '.join(f'{i} {d.name.strip()}' for i, d in TEST_DEVICES) or 'none'}"]
+    return lines + [f"passed over (set PYOPENCL_TEST to test it anyway): {p}" for p in PASSED_OVER]
 
 
 def pytest_generate_tests(metafunc):

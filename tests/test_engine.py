@@ -175,16 +175,54 @@ def test_a_device_that_aborts_the_process_becomes_a_one_line_error(cl_queue, mon
     monkeypatch.setenv("LFCL_CACHE_DIR", str(tmp_path))
     monkeypatch.delenv("LFCL_SKIP_DEVICE_CHECK", raising=False)
     monkeypatch.setattr(device, "_CHECKED", set())
+    monkeypatch.setattr(device, "_PROBLEMS", {})
     monkeypatch.setattr(device, "_SELFTEST", "import os; os.abort()")
     with pytest.raises(device.NoOpenCLError, match="failed a test kernel.*or use --backend numpy"):
         device.check_device(cl_queue)
     assert not (tmp_path / "devices-ok.json").exists()
     monkeypatch.setattr(device, "_SELFTEST", "import sys; sys.exit(0)")
+    with pytest.raises(device.NoOpenCLError):  # a failure is remembered for the process
+        device.check_device(cl_queue)
+    monkeypatch.setattr(device, "_PROBLEMS", {})
     device.check_device(cl_queue)  # a device that passes is remembered on disk
     assert (tmp_path / "devices-ok.json").is_file()
     monkeypatch.setattr(device, "_CHECKED", set())
     monkeypatch.setattr(device, "_SELFTEST", "import os; os.abort()")
     device.check_device(cl_queue)  # ... and not tested again
+
+
+class _FakeDevice:
+    def __init__(self, name, kind, platform="Portable Computing Language", version="OpenCL 3.0 PoCL 3.0-rc2  Linux, "
+                 "Release, RELOC, LLVM 14.0.6, SLEEF, DISTRO"):
+        from types import SimpleNamespace
+
+        import pyopencl as cl
+
+        self.name, self.type = name, getattr(cl.device_type, kind)
+        self.platform = SimpleNamespace(name=platform, version=version)
+
+
+def test_the_default_device_passes_over_one_that_cannot_run_a_test_kernel(monkeypatch):
+    """A PoCL whose LLVM predates the CPU fails every build: lfcl's default takes the next device."""
+    import lfcl.device as device
+
+    broken, gpu_broken, working = _FakeDevice("old pocl", "CPU"), _FakeDevice("gpu", "GPU"), _FakeDevice("new", "CPU")
+    found = [(0, 0, None, broken), (1, 0, None, working), (2, 0, None, gpu_broken)]
+    monkeypatch.setattr(device, "_all_devices", lambda: found)
+    monkeypatch.setattr(device, "device_problem", lambda d: None if d is working else f"{d.name} failed")
+    assert device._select(None) is working
+    assert device._select("0:0") is broken  # a device the user names is theirs: its check raises later
+    monkeypatch.setattr(device, "device_problem", lambda d: f"{d.name} failed")
+    with pytest.raises(device.NoOpenCLError, match="none of the 3 OpenCL devices runs a test kernel; the first: gpu"):
+        device._select(None)
+
+
+def test_a_pocl_older_than_the_cpu_is_named_with_the_fix():
+    import lfcl.device as device
+
+    hint = device._failure_hint(_FakeDevice("pthread-AMD EPYC", "CPU"), "error: unknown target CPU 'generic'")
+    assert "PoCL 3.0-rc2, LLVM 14.0.6" in hint and "apt-get install pocl-opencl-icd" in hint
+    assert "linker" in device._failure_hint(_FakeDevice("pthread", "CPU"), "Aborted")
 
 
 def test_ocl_icd_vendors_is_named_when_no_platform_is_found(monkeypatch):

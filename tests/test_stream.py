@@ -261,6 +261,14 @@ def test_frames_fitted_per_window_on_dask_workers_match_the_local_run(tmp_path, 
         assert job.details["windowed_bands"] >= 1 and len(job.details["windows_per_scales"]) == 2, job.details
 
 
+def test_dask_workers_report_the_ensembles_blocks_and_strays(row_folder, tmp_path, cluster):
+    """best's two frames on the workers: the manifest counts their blocks as a local run does."""
+    jobs = _local_and_dask_runs(row_folder, tmp_path, cluster, (0, 2), dict(quality="best", rows_per_block=12))
+    local, dask = (jobs[k].details for k in ("local", "dask"))
+    assert local["ensemble_blocks"] == dask["ensemble_blocks"] == 4, dask
+    assert local["ensemble_blocks_strayed"] == dask["ensemble_blocks_strayed"]
+
+
 def test_a_worker_killed_mid_run_is_replaced_and_the_output_is_complete(reference, row_folder, tmp_path, cluster):
     from lfcl.io import output_names
     from lfcl.jobs import run_row
