@@ -30,7 +30,13 @@
 #include "fft_common.cl"
 
 /* The load and store fusions are compile-time (LM, SM): uniform run-time branches around
- * the loads and stores keep LLVM from vectorising across work-items. */
+ * the loads and stores keep LLVM from vectorising across work-items.  For the same reason
+ * every pass applies its twiddles, the first (Ns = 1, whose twiddles are all exactly 1)
+ * included: with a run-time "Ns > 1" around them, PoCL 3.1 / LLVM 15 (Debian 12's, on a
+ * Zen 5 guest) left every pass with a load fusion and every inverse pass of a generated
+ * composite radix unvectorised, 3-10x slower than the forward pass ("control flow cannot
+ * be substituted for a select"); the solver's iteration took 2.4x as long (bench/solver.py,
+ * 2026-12-24). */
 #define STOCKHAM(NAME, R, SIGN, LM, SM, L)                                                       \
     __kernel void NAME(__global const real_t *restrict in, __global real_t *restrict out,        \
                        __global const real_t *restrict tw, const int N, const int C,             \
@@ -44,11 +50,11 @@
         CAT(IDS_, L)                                                                             \
         const int idx = group * Ns * R + k;                                                      \
         CAT(REP, R)(LOAD_ONE, LM, L)                                                             \
-        if (CAT(TWIDDLE_FIRST_, L) && Ns > 1) {                                                  \
+        if (CAT(TWIDDLE_FIRST_, L)) {                                                            \
             CAT(REP, R)(TWIDDLE_ONE, SIGN, 0)                                                    \
         }                                                                                        \
         CAT(BF, R)((real_t)SIGN);                                                                \
-        if (!CAT(TWIDDLE_FIRST_, L) && Ns > 1) {                                                 \
+        if (!CAT(TWIDDLE_FIRST_, L)) {                                                           \
             CAT(REP, R)(TWIDDLE_ONE, SIGN, 0)                                                    \
         }                                                                                        \
         CAT(REP, R)(STORE_ONE, SM, L)                                                            \
