@@ -88,10 +88,14 @@ def _select(spec: str | None):
         # (a PoCL whose LLVM does not know this CPU, a driver without its linker) is passed over
         gpus = [d for *_, d in devices if d.type & cl.device_type.GPU]
         ordered = gpus + [d for *_, d in devices if not d.type & cl.device_type.GPU]
-        problems = []
+        problems: list[str] = []
         for dev in ordered:
             problem = device_problem(dev)
             if problem is None:
+                if any(d.type & cl.device_type.GPU for d in ordered[: len(problems)]):
+                    import warnings  # a GPU the user likely wanted is not used: say so (a CPU quietly)
+
+                    warnings.warn(f"{problems[0]}; using {dev.name.strip()!r} instead", RuntimeWarning, stacklevel=3)
                 return dev
             problems.append(problem)
         raise NoOpenCLError(problems[0] if len(problems) == 1 else

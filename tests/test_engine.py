@@ -7,6 +7,8 @@ up to ~1e-2); the bulk agrees to 1e-4.  We require max |diff| < 0.03, the 99.9th
 < 2e-3, and synthesised-view PSNR within 0.02 dB.
 """
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -210,7 +212,13 @@ def test_the_default_device_passes_over_one_that_cannot_run_a_test_kernel(monkey
     found = [(0, 0, None, broken), (1, 0, None, working), (2, 0, None, gpu_broken)]
     monkeypatch.setattr(device, "_all_devices", lambda: found)
     monkeypatch.setattr(device, "device_problem", lambda d: None if d is working else f"{d.name} failed")
-    assert device._select(None) is working
+    with pytest.warns(RuntimeWarning, match="gpu failed; using 'new' instead"):  # a GPU passed over is named
+        assert device._select(None) is working
+    found.pop()  # without the GPU, a CPU passed over is passed over quietly
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert device._select(None) is working
+    found.append((2, 0, None, gpu_broken))
     assert device._select("0:0") is broken  # a device the user names is theirs: its check raises later
     monkeypatch.setattr(device, "device_problem", lambda d: f"{d.name} failed")
     with pytest.raises(device.NoOpenCLError, match="none of the 3 OpenCL devices runs a test kernel; the first: gpu"):
