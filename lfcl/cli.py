@@ -598,6 +598,10 @@ def evaluate_folder(out_dir: Path, truth_dir: Path, border: int = 0) -> dict:
     else:
         truth = read_folder(truth_dir, load=False)
         every = int(manifest.get("every", 1))
+        # inputs given as their own folder (no --every): a truth folder with one view per output
+        # view is the dense row itself, matched in order
+        by_order = every == 1 and len(truth.files) == len(manifest["views"]) > len(
+            [v for v in manifest["views"] if v["captured"]])
 
     def truth_file(position) -> Path | None:
         """The ground-truth view at an output position (input-view units), if there is one."""
@@ -619,10 +623,10 @@ def evaluate_folder(out_dir: Path, truth_dir: Path, border: int = 0) -> dict:
         return truth.files[index]
 
     views = []
-    for rec in manifest["views"]:
+    for k, rec in enumerate(manifest["views"]):
         if rec["captured"]:
             continue
-        gt_file = truth_file(rec["position"])
+        gt_file = truth.files[k] if not is_grid and by_order else truth_file(rec["position"])
         if gt_file is None:
             continue  # no ground truth at this position
         est = read_image(out_dir / rec["file"])
@@ -634,7 +638,8 @@ def evaluate_folder(out_dir: Path, truth_dir: Path, border: int = 0) -> dict:
                       "psnr": psnr(est, gt, peak, border), "ssim": ssim(est, gt, peak, border),
                       "mae": mae(est, gt, border)})
     if not views:
-        raise UserError(f"{out_dir}: no synthesised view has ground truth in {truth_dir} (was --every used?)")
+        raise UserError(f"{out_dir}: no synthesised view has ground truth in {truth_dir}; give the full row the inputs "
+                        "were taken from ('lfcl reconstruct --every N'), or a folder with one view per output view")
     p = [v["psnr"] for v in views]
     if is_grid:
         _psnr_map(out_dir / "psnr_map.png", manifest, views)

@@ -40,6 +40,25 @@ def test_reconstruct_writes_views_manifest_and_evaluate_reads_them(full_row, tmp
     assert [v["truth"] for v in report["views"]] == ["0002.png", "0004.png", "0006.png", "0008.png"]
 
 
+def test_evaluate_matches_a_dense_truth_folder_in_order_when_the_inputs_were_their_own_folder(full_row, tmp_path,
+                                                                                              capsys):
+    """Inputs given as a folder of their own (no --every): a truth folder with one view per output
+    view is the dense row, matched in order; any other truth folder is refused with the fix."""
+    inputs = tmp_path / "inputs"
+    inputs.mkdir()
+    for f in sorted(full_row.iterdir())[::2]:
+        (inputs / f.name).symlink_to(f)
+    out = tmp_path / "dense"
+    assert main(["reconstruct", str(inputs), "-o", str(out), "--rate", "2", "--backend", "numpy",
+                 "--disparity", "0", "4", "--iterations", "10", "--quiet"]) == 0
+    assert main(["evaluate", str(out), str(full_row), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert [v["truth"] for v in report["views"]] == ["0002.png", "0004.png", "0006.png", "0008.png"]
+    assert report["psnr_mean"] > 25
+    assert main(["evaluate", str(out), str(inputs)]) == 2  # five views for nine: no order to match
+    assert "give the full row the inputs were taken from" in capsys.readouterr().err
+
+
 def test_user_errors_are_one_line_without_traceback(full_row, tmp_path, capsys):
     cases = [
         (["reconstruct", str(tmp_path / "nope"), "-o", str(tmp_path / "o"), "--rate", "2"], "no such folder"),
