@@ -247,7 +247,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, line=None) -> str:
+    return f"lfcl: warning: {message}\n"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    import warnings
+
+    warnings.formatwarning = _one_line_warning  # the command line's warnings read like its other messages
     args = build_parser().parse_args(argv)
     from .epi import DisparityRangeError
     from .io import InputError

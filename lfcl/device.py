@@ -21,7 +21,8 @@ from typing import Any
 
 from .cache import register_clear
 
-__all__ = ["get_queue", "list_devices", "NoOpenCLError", "device_label", "has_fp64", "check_device", "device_problem"]
+__all__ = ["get_queue", "list_devices", "NoOpenCLError", "device_label", "has_fp64", "check_device", "device_problem",
+           "DeviceCheckError"]
 
 _INSTALL_HINT = (
     "no OpenCL platform found. Install one: 'pip install \"pyopencl[pocl]\"' brings PoCL, a CPU "
@@ -41,6 +42,10 @@ def _install_hint() -> str:
 
 class NoOpenCLError(RuntimeError):
     """No usable OpenCL platform or device."""
+
+
+class DeviceCheckError(NoOpenCLError):
+    """OpenCL devices exist but cannot run a test kernel (a setup the user can fix)."""
 
 
 DEVICE_TYPES = ("cpu", "gpu", "accelerator")
@@ -98,8 +103,8 @@ def _select(spec: str | None):
                     warnings.warn(f"{problems[0]}; using {dev.name.strip()!r} instead", RuntimeWarning, stacklevel=3)
                 return dev
             problems.append(problem)
-        raise NoOpenCLError(problems[0] if len(problems) == 1 else
-                            f"none of the {len(problems)} OpenCL devices runs a test kernel; the first: {problems[0]}")
+        raise DeviceCheckError(problems[0] if len(problems) == 1 else f"none of the {len(problems)} OpenCL "
+                               f"devices runs a test kernel; the first: {problems[0]}")
     text = spec.strip()
     parts = text.split(":")
     kind = parts[0].lower()
@@ -247,7 +252,7 @@ def check_device(queue) -> None:
     (:func:`device_problem`)."""
     problem = device_problem(queue.device)
     if problem is not None:
-        raise NoOpenCLError(problem)
+        raise DeviceCheckError(problem)
 
 
 def has_fp64(device) -> bool:

@@ -70,12 +70,25 @@ def make_solver(backend: str | None, device: Any, plan: EPIPlan, options: Solver
 
 
 def _opencl_available(device) -> bool:
+    """Whether the default (or given) device can be used; without one, NumPy is used, and where
+    OpenCL devices exist but none runs a test kernel a warning says why and how to fix it."""
     try:
         from . import engine  # noqa: F401
-        from .device import get_queue
-
+        from .device import DeviceCheckError, get_queue
+    except ImportError:
+        if device is not None:
+            raise
+        return False
+    try:
         get_queue(device)
         return True
+    except DeviceCheckError as exc:
+        if device is not None:
+            raise
+        import warnings
+
+        warnings.warn(f"{exc}; using the NumPy backend, which is much slower", RuntimeWarning, stacklevel=3)
+        return False
     except Exception:
         if device is not None:
             raise

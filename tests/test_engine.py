@@ -225,6 +225,21 @@ def test_the_default_device_passes_over_one_that_cannot_run_a_test_kernel(monkey
         device._select(None)
 
 
+def test_without_a_working_device_numpy_is_used_and_a_warning_says_why(monkeypatch):
+    import lfcl.device as device
+    import lfcl.solvers as solvers
+
+    def broken(device=None):
+        raise device_module.DeviceCheckError("device 'x' failed a test kernel; install a newer PoCL")
+
+    device_module = device
+    monkeypatch.setattr(device, "get_queue", broken)
+    with pytest.warns(RuntimeWarning, match="install a newer PoCL; using the NumPy backend"):
+        assert solvers._opencl_available(None) is False
+    with pytest.raises(device.DeviceCheckError):  # a device the user named: its error, no fallback
+        solvers._opencl_available("cpu")
+
+
 def test_a_pocl_older_than_the_cpu_is_named_with_the_fix():
     import lfcl.device as device
 
