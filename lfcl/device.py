@@ -17,6 +17,8 @@ cached per context with weak keys, :mod:`lfcl.cache`), so dropping the context f
 from __future__ import annotations
 
 import os
+import re
+import warnings
 from typing import Any
 
 from .cache import register_clear
@@ -98,8 +100,7 @@ def _select(spec: str | None):
             problem = device_problem(dev)
             if problem is None:
                 if any(d.type & cl.device_type.GPU for d in ordered[: len(problems)]):
-                    import warnings  # a GPU the user likely wanted is not used: say so (a CPU quietly)
-
+                    # a GPU the user likely wanted is not used: say so (a CPU is passed over quietly)
                     warnings.warn(f"{problems[0]}; using {dev.name.strip()!r} instead", RuntimeWarning, stacklevel=3)
                 return dev
             problems.append(problem)
@@ -182,8 +183,6 @@ def _device_key(dev) -> str:
 def _failure_hint(dev, err: str) -> str:
     pocl = "pocl" in dev.platform.name.lower() or "portable" in dev.platform.name.lower()
     if pocl and "unknown target CPU" in err:
-        import re
-
         found = re.findall(r"PoCL [^ ]+|LLVM [^ ,]+", dev.platform.version)
         return (f"this PoCL ({', '.join(found) or dev.platform.version.strip()}) is older than the CPU: its LLVM "
                 "does not know it; "
@@ -248,8 +247,8 @@ def device_problem(dev) -> str | None:
 
 
 def check_device(queue) -> None:
-    """Raise a NoOpenCLError naming the fix if the queue's device cannot run a test kernel
-    (:func:`device_problem`)."""
+    """Raise a DeviceCheckError (a NoOpenCLError) naming the fix if the queue's device cannot
+    run a test kernel (:func:`device_problem`)."""
     problem = device_problem(queue.device)
     if problem is not None:
         raise DeviceCheckError(problem)
