@@ -56,11 +56,14 @@ def run(cmd: list[str], timeout: float, env: dict | None = None) -> dict:
     try:
         p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=max(5, timeout),
                            env={**os.environ, **(env or {})})
-        out = {"rc": p.returncode, "stdout_tail": p.stdout[-4000:], "stderr_tail": p.stderr[-2000:]}
+        stdout = p.stdout
+        out = {"rc": p.returncode, "stderr_tail": p.stderr[-2000:]}
     except subprocess.TimeoutExpired as exc:
-        out = {"rc": "timeout", "stdout_tail": (exc.stdout or b"")[-4000:].decode(errors="replace")
-               if isinstance(exc.stdout, bytes) else str(exc.stdout)[-4000:]}
-    out["seconds"] = round(time.perf_counter() - t0, 1)
+        raw = exc.stdout or b""
+        stdout = raw.decode(errors="replace") if isinstance(raw, bytes) else str(raw)
+        out = {"rc": "timeout"}
+    # the benches end with one JSON line, often longer than the tail kept: parse the whole output
+    out.update(stdout_tail=stdout[-4000:], result=last_json(stdout), seconds=round(time.perf_counter() - t0, 1))
     return out
 
 
@@ -117,12 +120,10 @@ def main(argv=None) -> int:
     save()
     fft = run([sys.executable, "bench/fft.py", "--device", index, "--repeat", "5", "--sizes", "256x640,512x512,96x600",
                "--batches", "8,64", "--radices", "16,64"], min(60, left() - 70), env)  # fewer, larger passes
-    fft["result"] = last_json(fft.get("stdout_tail", ""))
     report["steps"]["fft"] = fft
     save()
     solver = run([sys.executable, "bench/solver.py", "--device", index, "--repeat", "2", "--sizes", "256x640,512x512",
                   "--scales", "3,4", "--frames", "authors,tight"], min(80, left() - 40), env)  # + pruned
-    solver["result"] = last_json(solver.get("stdout_tail", ""))
     report["steps"]["solver"] = solver
     save()
 
