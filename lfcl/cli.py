@@ -595,6 +595,7 @@ def evaluate_folder(out_dir: Path, truth_dir: Path, border: int = 0) -> dict:
     y0, y1 = manifest.get("rows", [0, None])
     x0, x1 = manifest.get("cols", [0, None])
     is_grid = "grid" in manifest
+    by_order = False  # output view k against truth view k (below)
     if is_grid:
         from .io import grid_shape, read_grid
 
@@ -607,8 +608,7 @@ def evaluate_folder(out_dir: Path, truth_dir: Path, border: int = 0) -> dict:
         every = int(manifest.get("every", 1))
         # inputs given as their own folder (no --every): a truth folder with one view per output
         # view is the dense row itself, matched in order
-        by_order = every == 1 and len(truth.files) == len(manifest["views"]) > len(
-            [v for v in manifest["views"] if v["captured"]])
+        by_order = every == 1 and len(truth.files) == len(manifest["views"])
 
     def truth_file(position) -> Path | None:
         """The ground-truth view at an output position (input-view units), if there is one."""
@@ -633,7 +633,7 @@ def evaluate_folder(out_dir: Path, truth_dir: Path, border: int = 0) -> dict:
     for k, rec in enumerate(manifest["views"]):
         if rec["captured"]:
             continue
-        gt_file = truth.files[k] if not is_grid and by_order else truth_file(rec["position"])
+        gt_file = truth.files[k] if by_order else truth_file(rec["position"])
         if gt_file is None:
             continue  # no ground truth at this position
         est = read_image(out_dir / rec["file"])

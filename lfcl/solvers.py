@@ -8,10 +8,12 @@ A solver inpaints a batch of EPIs of one plan: ``solve(data, spectra, guide) -> 
 
 from __future__ import annotations
 
+import warnings
 from typing import Any, Protocol
 
 import numpy as np
 
+from .device import DeviceCheckError
 from .epi import EPIPlan
 from .reference import SolverOptions
 from .shearlets import FrameSpectra
@@ -74,22 +76,13 @@ def _opencl_available(device) -> bool:
     OpenCL devices exist but none runs a test kernel a warning says why and how to fix it."""
     try:
         from . import engine  # noqa: F401
-        from .device import DeviceCheckError, get_queue
-    except ImportError:
-        if device is not None:
-            raise
-        return False
-    try:
+        from .device import get_queue
+
         get_queue(device)
         return True
-    except DeviceCheckError as exc:
+    except Exception as exc:
         if device is not None:
             raise
-        import warnings
-
-        warnings.warn(f"{exc}; using the NumPy backend, which is much slower", RuntimeWarning, stacklevel=3)
-        return False
-    except Exception:
-        if device is not None:
-            raise
+        if isinstance(exc, DeviceCheckError):
+            warnings.warn(f"{exc}; using the NumPy backend, which is much slower", RuntimeWarning, stacklevel=3)
         return False
