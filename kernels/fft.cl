@@ -19,8 +19,9 @@
  * (2, 3, 4, 5, 8, 12, 15 and the generated composites; 1: the fusions alone), a direction
  * (fwd: sign -1, inv: +1), a first-load mode LM (PLAIN, THRESHOLD at tau, FILTER: times a
  * filter plane), a last-store mode SM (PLAIN, FILTER: times a filter plane, ACCUMULATE:
- * acc += v * filter) and a layout L (COLS, LINES, LINESK: below; the host picks LINESK for
- * a LINES transform's passes with Ns >= 8, lfcl.fft.pass_layout).  Either
+ * acc += v * filter) and a layout L (COLS, LINES, LINESK, LINES1: below; the host picks LINESK for
+ * a LINES transform's passes with Ns >= 8 and LINES1 for its pass with Ns = 1,
+ * lfcl.fft.pass_layout).  Either
  *   VARIANTS = V(R, DIR, LM, SM, L) V(...) ...  (put first by the host)
  *     -> kernels stockham_R_DIR_LM_SM_L, one program for a whole plan, or
  *   -D RADIX=R -D SIGN=-1|1 -D LM=... -D SM=... -D LAYOUT=L  -> one kernel "stockham".
@@ -48,14 +49,14 @@
         const size_t base = (size_t)get_global_id(2) * 2 * plane;                                \
         const int stride = N / R;                                                                \
         CAT(IDS_, L)                                                                             \
-        const int idx = group * Ns * R + k;                                                      \
+        const int idx = group * CAT(NS_, L) * R + k;                                             \
         CAT(REP, R)(LOAD_ONE, LM, L)                                                             \
         if (CAT(TWIDDLE_FIRST_, L)) {                                                            \
-            CAT(REP, R)(TWIDDLE_ONE, SIGN, 0)                                                    \
+            CAT(REP, R)(TWIDDLE_ONE, SIGN, L)                                                    \
         }                                                                                        \
         CAT(BF, R)((real_t)SIGN);                                                                \
         if (!CAT(TWIDDLE_FIRST_, L)) {                                                           \
-            CAT(REP, R)(TWIDDLE_ONE, SIGN, 0)                                                    \
+            CAT(REP, R)(TWIDDLE_ONE, SIGN, L)                                                    \
         }                                                                                        \
         CAT(REP, R)(STORE_ONE, SM, L)                                                            \
     }
@@ -68,9 +69,9 @@
         v##t##i = in[base + plane + e];                                                          \
         CAT(LOAD_, LM)(v##t##r, v##t##i, e);                                                     \
     }
-#define TWIDDLE_ONE(t, SIGN, unused)                                                             \
-    if (t > 0) {                                                                                 \
-        const int w = twoff + (t - 1) * Ns + k;                                                  \
+#define TWIDDLE_ONE(t, SIGN, L)                                                                  \
+    if (t > 0 && CAT(TWIDDLES_, L)) {                                                            \
+        const int w = twoff + (t - 1) * CAT(NS_, L) + k;                                         \
         CMUL_INPLACE(v##t##r, v##t##i, tw[w], -(SIGN) * tw[N + w]);                              \
     }
 #define STORE_ONE(t, SM, L)                                                                      \
@@ -91,8 +92,11 @@
  * take neighbouring k (dimension 1 runs over line x group), so the loads idx + t Ns are
  * visibly contiguous too, not gathers (LINES: idx is not affine in the work-item id).  On
  * PoCL a LINESK pass ran 0.45-0.55x a LINES pass's time (512 x 512: 0.7 against 1.4-1.6 ms),
- * as fast as a COLS pass; the pass with Ns = 1 stays LINES (its loads stride R; mapping it
- * with group = j, so that they are affine, did not change its time). */
+ * as fast as a COLS pass.  LINES1: the LINES pass with Ns = 1 (the last), compiled with Ns = 1
+ * (group = j, k = 0), so that its loads j R + t are affine in the work-item id (strided
+ * vector loads, not gathers), and without its twiddles (all exactly 1).  On PoCL 3.1 (Zen 5)
+ * it ran 0.23-0.85x the LINES pass's time (radix 8-15, forward and inverse, with and without
+ * the filter load; 2026-12-24); a run-time Ns = 1 with group = j alone did not change it. */
 #define IDS_COLS                                                                                 \
     const int c = col0 + get_global_id(0);                                                       \
     const int j = get_global_id(1);                                                              \
@@ -113,6 +117,22 @@
 #define ELEMENT_COLS(n) ((size_t)(n) * C + c)
 #define ELEMENT_LINES(n) ((size_t)c * N + (n))
 #define ELEMENT_LINESK ELEMENT_LINES
+#define IDS_LINES1                                                                               \
+    const int c = col0 + get_global_id(1);                                                       \
+    const int j = get_global_id(0);                                                              \
+    const int group = j;                                                                         \
+    const int k = 0;
+#define ELEMENT_LINES1 ELEMENT_LINES
+#define NS_COLS Ns
+#define NS_LINES Ns
+#define NS_LINESK Ns
+#define NS_LINES1 1
+#define TWIDDLES_COLS 1
+#define TWIDDLES_LINES 1
+#define TWIDDLES_LINESK 1
+#ifndef TWIDDLES_LINES1
+#define TWIDDLES_LINES1 0
+#endif
 
 /* COLS passes are the decimation-in-time Stockham pass (host order Ns = 1, R1, R1 R2, ...):
  * load j + t N / R, twiddle, butterfly, store idx + t Ns.  LINES passes are its transpose
@@ -129,6 +149,9 @@
 #define FROM_LINESK FROM_LINES
 #define TO_LINESK TO_LINES
 #define TWIDDLE_FIRST_LINESK 0
+#define FROM_LINES1(t) (idx + (t))
+#define TO_LINES1 TO_LINES
+#define TWIDDLE_FIRST_LINES1 0
 
 #define SIGN_fwd -1
 #define SIGN_inv 1

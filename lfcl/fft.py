@@ -43,7 +43,7 @@ from .programs import (
 )
 
 __all__ = ["factorize", "AxisFFT", "PairFFT2D", "SPATIAL_LAYOUTS", "ColumnSupport", "column_ranges",
-           "rfft2", "irfft2", "fft2", "ifft2", "pair_plan", "axis_plan"]
+           "rfft2", "irfft2", "fft2", "ifft2", "pair_plan", "axis_plan", "line_factorize"]
 
 
 def _cl():
@@ -123,10 +123,36 @@ CPU_MAX_RADIX = 16
 LINESK_MIN_NS = 8
 
 
+#: radix limit of a CPU line plan's passes after its first radix 8 (line_factorize)
+LINES_MAX_RADIX = 32
+
+
+def line_factorize(n: int, max_radix: int | None = None) -> list[int]:
+    """Radices for a transform along contiguous lines (layout LINES, its pass with Ns = 1
+    last): with CPU plans (``max_radix`` > 0), 8 first where 8 divides N, then the fewest
+    passes of radix up to max(max_radix, LINES_MAX_RADIX); otherwise :func:`factorize`.
+
+    Why: a LINES1 pass (Ns = 1) loads with a stride of its radix, which LLVM turns into wide
+    loads and shuffles for a stride of 8 but into gathers for 10 and 16 (seen in PoCL 3.1's
+    code; 12 and 15 ran as slowly), and a pass with 1 < Ns < 8 is a gathering LINES pass.
+    After an 8 every pass has Ns >= 8 (LINESK, contiguous loads), where radix 32 ran faster
+    than 16 x 2 (256: 8 x 32 0.72-0.80x the time of 8 x 16 x 2; CPU_MAX_RADIX was measured
+    with plans whose pass at Ns = 1 had the large radix).  Measured on PoCL 3.1 (Zen 5, 2026-12-24, 8 pairs,
+    forward / inverse): 256 = 8 x 32 took 0.61-0.70x the time of 16 x 16, 192 = 8 x 24
+    0.50-0.57x of 16 x 12, 128 = 8 x 16 0.61-0.65x of 16 x 8, 96 = 8 x 12 0.60-0.62x of 12 x 8,
+    160 = 8 x 20 0.70-0.83x of 16 x 10; 512 = 8 x 8 x 8 is unchanged (8 x 64: 0.91-0.96x)."""
+    if max_radix and n % 8 == 0 and n > 8:
+        return [8] + list(_fewest_passes(n // 8, max(max_radix, LINES_MAX_RADIX)))
+    return factorize(n, max_radix)
+
+
 def pass_layout(layout: str, ns: int) -> str:
     """The kernel layout of one pass: a LINES transform's passes with Ns >= LINESK_MIN_NS
-    run as LINESK."""
-    return "LINESK" if layout == "LINES" and ns >= LINESK_MIN_NS else layout
+    run as LINESK, its pass with Ns = 1 as LINES1 (Ns known when compiled: its loads are
+    affine in the work-item and its twiddles, all 1, are skipped)."""
+    if layout != "LINES":
+        return layout
+    return "LINESK" if ns >= LINESK_MIN_NS else "LINES1" if ns == 1 else layout
 
 
 @functools.lru_cache(maxsize=1024)  # called per pass and launch on the solver's hot path
@@ -146,11 +172,12 @@ def largest_divisor(c: int, limit: int = 256) -> int | None:
 class AxisFFT:
     """Complex FFT of length N along the row axis of planar (batch, N, C) arrays."""
 
-    def __init__(self, context, n: int, dtype, max_radix: int | None = None):
+    def __init__(self, context, n: int, dtype, max_radix: int | None = None, lines: bool = False):
         cl = _cl()
         self.n = int(n)
         self.real = real_dtype(dtype)
-        self.radices = factorize(self.n, max_radix)
+        # lines: planned for the LINES layout (line_factorize); it runs in either layout
+        self.radices = line_factorize(self.n, max_radix) if lines else factorize(self.n, max_radix)
         self.context = context
         # twiddles in float64 on the host: tw[(t - 1) Ns + k + offset] = exp(-2 pi i t k / (Ns R))
         tables, self.passes = [], []
@@ -254,9 +281,9 @@ class AxisFFT:
 
 
 @context_cached(maxsize=64)
-def axis_plan(context, n: int, dtype, max_radix: int | None = None) -> AxisFFT:
-    """Cached :class:`AxisFFT` per (context, length, precision, radix limit)."""
-    return AxisFFT(context, n, dtype, max_radix)
+def axis_plan(context, n: int, dtype, max_radix: int | None = None, lines: bool = False) -> AxisFFT:
+    """Cached :class:`AxisFFT` per (context, length, precision, radix limit, line plan)."""
+    return AxisFFT(context, n, dtype, max_radix, lines)
 
 
 class FusedAxisFFT:
@@ -460,7 +487,7 @@ class PairFFT2D:
         if max_radix is None:  # the device's default (CPU_MAX_RADIX on CPUs)
             max_radix = 0 if prefers_fused(context.devices[0]) else CPU_MAX_RADIX
         self.max_radix = max_radix
-        self.along_t = axis_plan(context, self.h, dtype, max_radix)
+        self.along_t = axis_plan(context, self.h, dtype, max_radix, lines=spatial == "WH")
         self.along_x = axis_plan(context, self.w, dtype, max_radix)
         # one kernel per axis where a tile of columns fits the device's local memory; by
         # default only on GPUs (see fused_tile), fused=True forces it (tests), False never

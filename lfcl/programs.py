@@ -35,8 +35,8 @@ STORE_MODES = ("PLAIN", "FILTER", "ACCUMULATE")
 #: how a pass walks memory (kernels/fft.cl): down columns of (N, C) planes, or along the
 #: contiguous lines of (C, N) planes (no transpose for the axis that is contiguous), with
 #: neighbouring work-items on neighbouring butterflies (LINES) or, where Ns is at least a
-#: vector, on neighbouring k of one group (LINESK)
-LAYOUTS = ("COLS", "LINES", "LINESK")
+#: vector, on neighbouring k of one group (LINESK); LINES1: the LINES pass with Ns = 1
+LAYOUTS = ("COLS", "LINES", "LINESK", "LINES1")
 RADICES = HAND_WRITTEN + GENERATED_RADICES
 
 

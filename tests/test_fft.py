@@ -176,3 +176,63 @@ def test_generated_composite_butterflies_match_numpy(cl_queue, dtype, shape, max
     res = np.empty((2, 2, h, w), dtype)
     cl.enqueue_copy(cl_queue, res, back)
     assert _rel((res[:, 0] + 1j * res[:, 1]) / (h * w), z) < _bound(dtype, (h, w))
+
+
+def test_line_plans_put_radix_8_where_ns_is_1():
+    from lfcl.fft import line_factorize
+
+    assert line_factorize(256, 16) == [8, 32] and line_factorize(192, 16) == [8, 24]
+    assert line_factorize(512, 16) == [8, 8, 8] and line_factorize(96, 16) == [8, 12]
+    assert line_factorize(90, 16) == factorize(90, 16) and line_factorize(8, 16) == [8]
+    assert line_factorize(256, 0) == factorize(256)  # the classic (GPU) plans unchanged
+
+
+@pytest.mark.parametrize("n,lines", [(8, False), (10, False), (16, False), (40, True), (90, True), (256, True),
+                                     (512, False)], ids=lambda v: str(v))
+@pytest.mark.parametrize("inverse", [False, True], ids=["fwd", "inv"])
+def test_line_passes_match_numpy_with_every_fusion(cl_queue, dtype, n, lines, inverse):
+    """A transform along contiguous lines (layout LINES: its passes LINESK, LINES and, with
+    Ns = 1, LINES1, kernels/fft.cl) with the threshold or filter load and the filter store or
+    accumulate, against numpy; n = 8, 10, 16: one pass, LINES1 both first and last; lines:
+    the line plan (line_factorize: 256 = 8 x 32)."""
+    import pyopencl as cl
+
+    from lfcl.fft import AxisFFT, pass_layout
+
+    plan = AxisFFT(cl_queue.context, n, dtype, max_radix=16, lines=lines)
+    layouts = [pass_layout("LINES", ns) for _, ns, _ in plan.ordered_passes("LINES")]
+    assert layouts[-1] == "LINES1" and all(lay != "LINES1" for lay in layouts[:-1])
+    batch, lines = 2, 12
+    rng = np.random.default_rng(5)
+    x = rng.standard_normal((batch, 2, lines, n)).astype(dtype)
+    lf = rng.standard_normal((lines, n)).astype(dtype)
+    sf = rng.standard_normal((lines, n)).astype(dtype)
+    acc0 = rng.standard_normal(x.shape).astype(dtype)
+    mf = cl.mem_flags
+    ctx = cl_queue.context
+
+    def buf(a):
+        return cl.Buffer(ctx, mf.READ_WRITE | mf.COPY_HOST_PTR, hostbuf=np.ascontiguousarray(a))
+
+    z = x[:, 0].astype(np.float64) + 1j * x[:, 1]
+
+    def dft(v):
+        return np.fft.ifft(v, axis=-1) * n if inverse else np.fft.fft(v, axis=-1)
+
+    tau = 0.7
+    thr = np.where(np.abs(x) > tau, x, 0).astype(np.float64)
+    cases = {
+        "threshold": (dict(tau=tau), dft(thr[:, 0] + 1j * thr[:, 1])),
+        "load filter, store filter": (dict(load_filter=(buf(lf), 0), store_filter=(buf(sf), 0)),
+                                      dft(z * lf) * sf),
+        "accumulate": (dict(store_filter=(buf(sf), 0), accumulate=True), None),
+    }
+    for name, (kw, expect) in cases.items():
+        src, a, b = buf(x), buf(np.zeros_like(x)), buf(np.zeros_like(x))
+        final = buf(acc0) if kw.get("accumulate") else buf(np.zeros_like(x))
+        plan.run(cl_queue, src, a, b, batch, lines, inverse=inverse, final=final, layout="LINES", **kw)
+        got = np.empty_like(x)
+        cl.enqueue_copy(cl_queue, got, final)
+        if expect is None:
+            expect = acc0[:, 0] + 1j * acc0[:, 1] + dft(z) * sf
+        assert _rel(got[:, 0] + 1j * got[:, 1], expect) < 10 * _bound(dtype, (n, lines)), name
