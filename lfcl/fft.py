@@ -89,8 +89,8 @@ def factorize(n: int, max_radix: int | None = None) -> list[int]:
 
 
 @functools.lru_cache(maxsize=256)
-def _fewest_passes(n: int, max_radix: int) -> tuple[int, ...]:
-    allowed = [r for r in RADICES if 1 < r <= max_radix]
+def _fewest_passes(n: int, max_radix: int, extra: tuple[int, ...] = ()) -> tuple[int, ...]:
+    allowed = [r for r in RADICES if 1 < r <= max_radix or r in extra]
 
     @functools.cache
     def best(m: int) -> tuple[int, int, tuple[int, ...]] | None:
@@ -123,26 +123,29 @@ CPU_MAX_RADIX = 16
 LINESK_MIN_NS = 8
 
 
-#: radix limit of a CPU line plan's passes after its first radix 8 (line_factorize)
-LINES_MAX_RADIX = 32
+#: radices a CPU line plan may use after its first 8 beyond max_radix (line_factorize)
+LINES_EXTRA_RADICES = (32,)
 
 
 def line_factorize(n: int, max_radix: int | None = None) -> list[int]:
     """Radices for a transform along contiguous lines (layout LINES, its pass with Ns = 1
     last): with CPU plans (``max_radix`` > 0), 8 first where 8 divides N, then the fewest
-    passes of radix up to max(max_radix, LINES_MAX_RADIX); otherwise :func:`factorize`.
+    passes of radix up to max_radix or in LINES_EXTRA_RADICES (32); otherwise :func:`factorize`.
 
     Why: a LINES1 pass (Ns = 1) loads with a stride of its radix, which LLVM turns into wide
     loads and shuffles for a stride of 8 but into gathers for 10 and 16 (seen in PoCL 3.1's
     code; 12 and 15 ran as slowly), and a pass with 1 < Ns < 8 is a gathering LINES pass.
     After an 8 every pass has Ns >= 8 (LINESK, contiguous loads), where radix 32 ran faster
     than 16 x 2 (256: 8 x 32 0.72-0.80x the time of 8 x 16 x 2; CPU_MAX_RADIX was measured
-    with plans whose pass at Ns = 1 had the large radix).  Measured on PoCL 3.1 (Zen 5, 2026-12-24, 8 pairs,
-    forward / inverse): 256 = 8 x 32 took 0.61-0.70x the time of 16 x 16, 192 = 8 x 24
-    0.50-0.57x of 16 x 12, 128 = 8 x 16 0.61-0.65x of 16 x 8, 96 = 8 x 12 0.60-0.62x of 12 x 8,
-    160 = 8 x 20 0.70-0.83x of 16 x 10; 512 = 8 x 8 x 8 is unchanged (8 x 64: 0.91-0.96x)."""
+    with plans whose pass at Ns = 1 had the large radix).  Not 18 ... 30: with the threshold
+    load (the forward transform's first pass) their LINESK passes were not vectorised, 6-9x
+    their plain twins' time (radix 32 and those up to 16: 0.9-1.9x); Tower x4's 160 = 8 x 20
+    made a band 1.25x slower.  Measured on PoCL 3.1 (Zen 5, 2026-12-24, 8 pairs,
+    plain loads, forward / inverse): 256 = 8 x 32 took 0.61-0.70x the time of 16 x 16,
+    192 = 8 x 8 x 3 0.60-0.66x of 16 x 12, 128 = 8 x 16 0.61-0.65x of 16 x 8, 96 = 8 x 12
+    0.60-0.62x of 12 x 8; 512 = 8 x 8 x 8 is unchanged."""
     if max_radix and n % 8 == 0 and n > 8:
-        return [8] + list(_fewest_passes(n // 8, max(max_radix, LINES_MAX_RADIX)))
+        return [8] + list(_fewest_passes(n // 8, max_radix, LINES_EXTRA_RADICES))
     return factorize(n, max_radix)
 
 

@@ -181,10 +181,21 @@ def test_generated_composite_butterflies_match_numpy(cl_queue, dtype, shape, max
 def test_line_plans_put_radix_8_where_ns_is_1():
     from lfcl.fft import line_factorize
 
-    assert line_factorize(256, 16) == [8, 32] and line_factorize(192, 16) == [8, 24]
+    assert line_factorize(256, 16) == [8, 32] and line_factorize(192, 16) == [8, 6, 4]  # not 8 x 24
     assert line_factorize(512, 16) == [8, 8, 8] and line_factorize(96, 16) == [8, 12]
     assert line_factorize(90, 16) == factorize(90, 16) and line_factorize(8, 16) == [8]
     assert line_factorize(256, 0) == factorize(256)  # the classic (GPU) plans unchanged
+    smooth = [n for n in range(16, 1025, 8) if _is_smooth(n)]
+    for n in smooth:  # no radix 17 ... 31: their fused threshold load was not vectorised on PoCL
+        radices = line_factorize(n, 16)
+        assert radices[0] == 8 and int(np.prod(radices)) == n and not set(radices) & set(range(17, 32)), n
+
+
+def _is_smooth(n: int) -> bool:
+    for p in (2, 3, 5):
+        while n % p == 0:
+            n //= p
+    return n == 1
 
 
 @pytest.mark.parametrize("n,lines", [(8, False), (10, False), (16, False), (40, True), (90, True), (256, True),
