@@ -209,8 +209,11 @@ def test_line_passes_match_numpy_with_every_fusion(cl_queue, dtype, n, lines, in
     import pyopencl as cl
 
     from lfcl.fft import AxisFFT, pass_layout
+    from lfcl.programs import stockham_kernels
 
     plan = AxisFFT(cl_queue.context, n, dtype, max_radix=16, lines=lines)
+    kernels = stockham_kernels(cl_queue.context, dtype, plan.variants(  # one program (one PoCL build)
+        inverse, ("PLAIN", "THRESHOLD", "FILTER"), ("PLAIN", "FILTER", "ACCUMULATE"), layout="LINES"))
     layouts = [pass_layout("LINES", ns) for _, ns, _ in plan.ordered_passes("LINES")]
     assert layouts[-1] == "LINES1" and all(lay != "LINES1" for lay in layouts[:-1])
     batch, lines = 2, 12
@@ -241,7 +244,8 @@ def test_line_passes_match_numpy_with_every_fusion(cl_queue, dtype, n, lines, in
     for name, (kw, expect) in cases.items():
         src, a, b = buf(x), buf(np.zeros_like(x)), buf(np.zeros_like(x))
         final = buf(acc0) if kw.get("accumulate") else buf(np.zeros_like(x))
-        plan.run(cl_queue, src, a, b, batch, lines, inverse=inverse, final=final, layout="LINES", **kw)
+        plan.run(cl_queue, src, a, b, batch, lines, inverse=inverse, final=final, layout="LINES", kernels=kernels,
+                 **kw)
         got = np.empty_like(x)
         cl.enqueue_copy(cl_queue, got, final)
         if expect is None:
