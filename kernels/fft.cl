@@ -130,9 +130,7 @@
 #define TWIDDLES_COLS 1
 #define TWIDDLES_LINES 1
 #define TWIDDLES_LINESK 1
-#ifndef TWIDDLES_LINES1
 #define TWIDDLES_LINES1 0
-#endif
 
 /* COLS passes are the decimation-in-time Stockham pass (host order Ns = 1, R1, R1 R2, ...):
  * load j + t N / R, twiddle, butterfly, store idx + t Ns.  LINES passes are its transpose

@@ -179,23 +179,16 @@ def test_generated_composite_butterflies_match_numpy(cl_queue, dtype, shape, max
 
 
 def test_line_plans_put_radix_8_where_ns_is_1():
+    from lfcl.epi import smooth_size
     from lfcl.fft import line_factorize
 
     assert line_factorize(256, 16) == [8, 32] and line_factorize(192, 16) == [8, 6, 4]  # not 8 x 24
     assert line_factorize(512, 16) == [8, 8, 8] and line_factorize(96, 16) == [8, 12]
     assert line_factorize(90, 16) == factorize(90, 16) and line_factorize(8, 16) == [8]
     assert line_factorize(256, 0) == factorize(256)  # the classic (GPU) plans unchanged
-    smooth = [n for n in range(16, 1025, 8) if _is_smooth(n)]
-    for n in smooth:  # no radix 17 ... 31: their fused threshold load was not vectorised on PoCL
-        radices = line_factorize(n, 16)
+    for n in (n for n in range(16, 1025, 8) if smooth_size(n) == n):
+        radices = line_factorize(n, 16)  # no radix 17 ... 31: their fused threshold load was not vectorised on PoCL
         assert radices[0] == 8 and int(np.prod(radices)) == n and not set(radices) & set(range(17, 32)), n
-
-
-def _is_smooth(n: int) -> bool:
-    for p in (2, 3, 5):
-        while n % p == 0:
-            n //= p
-    return n == 1
 
 
 @pytest.mark.parametrize("n,lines", [(8, False), (10, False), (16, False), (40, True), (90, True), (256, True),
@@ -216,11 +209,11 @@ def test_line_passes_match_numpy_with_every_fusion(cl_queue, dtype, n, lines, in
         inverse, ("PLAIN", "THRESHOLD", "FILTER"), ("PLAIN", "FILTER", "ACCUMULATE"), layout="LINES"))
     layouts = [pass_layout("LINES", ns) for _, ns, _ in plan.ordered_passes("LINES")]
     assert layouts[-1] == "LINES1" and all(lay != "LINES1" for lay in layouts[:-1])
-    batch, lines = 2, 12
+    batch, n_lines = 2, 12
     rng = np.random.default_rng(5)
-    x = rng.standard_normal((batch, 2, lines, n)).astype(dtype)
-    lf = rng.standard_normal((lines, n)).astype(dtype)
-    sf = rng.standard_normal((lines, n)).astype(dtype)
+    x = rng.standard_normal((batch, 2, n_lines, n)).astype(dtype)
+    lf = rng.standard_normal((n_lines, n)).astype(dtype)
+    sf = rng.standard_normal((n_lines, n)).astype(dtype)
     acc0 = rng.standard_normal(x.shape).astype(dtype)
     mf = cl.mem_flags
     ctx = cl_queue.context
@@ -239,15 +232,13 @@ def test_line_passes_match_numpy_with_every_fusion(cl_queue, dtype, n, lines, in
         "threshold": (dict(tau=tau), dft(thr[:, 0] + 1j * thr[:, 1])),
         "load filter, store filter": (dict(load_filter=(buf(lf), 0), store_filter=(buf(sf), 0)),
                                       dft(z * lf) * sf),
-        "accumulate": (dict(store_filter=(buf(sf), 0), accumulate=True), None),
+        "accumulate": (dict(store_filter=(buf(sf), 0), accumulate=True), acc0[:, 0] + 1j * acc0[:, 1] + dft(z) * sf),
     }
     for name, (kw, expect) in cases.items():
         src, a, b = buf(x), buf(np.zeros_like(x)), buf(np.zeros_like(x))
         final = buf(acc0) if kw.get("accumulate") else buf(np.zeros_like(x))
-        plan.run(cl_queue, src, a, b, batch, lines, inverse=inverse, final=final, layout="LINES", kernels=kernels,
+        plan.run(cl_queue, src, a, b, batch, n_lines, inverse=inverse, final=final, layout="LINES", kernels=kernels,
                  **kw)
         got = np.empty_like(x)
         cl.enqueue_copy(cl_queue, got, final)
-        if expect is None:
-            expect = acc0[:, 0] + 1j * acc0[:, 1] + dft(z) * sf
-        assert _rel(got[:, 0] + 1j * got[:, 1], expect) < 10 * _bound(dtype, (n, lines)), name
+        assert _rel(got[:, 0] + 1j * got[:, 1], expect) < 10 * _bound(dtype, (n, n_lines)), name
