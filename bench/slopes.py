@@ -16,7 +16,9 @@ Variants, all through lfcl.reconstruct with the range 0 .. D given:
 * "guided, parabola maps": the same with the maps' parabola sub-pixel fit (the default's maps
   before the hybrid fit, 2026-12-22);
 * "guided, last level 0.02": the same with the threshold schedule ending at 0.02 (the
-  default's before 2026-12-24).
+  default's before 2026-12-24);
+* "guided, hybrid maps": the same with the maps' hybrid fit alone, its bias not cancelled by
+  the half-shifted match (``matcher="two-sided"``, the default's maps before 2026-12-24).
 
     python bench/slopes.py                     # D = 4, 8, 16, 32; both textures
     python bench/slopes.py --steps 8 --dense 4,8 --textures broadband
@@ -52,6 +54,8 @@ VARIANTS = {
     "guided, parabola maps": dict(guide_options=GuideOptions(matcher="two-sided-parabola")),
     # the guided threshold schedule ending at 0.02: the default before 2026-12-24 (lfcl.presets.LAMBDA_MIN)
     "guided, last level 0.02": dict(lambda_min=0.02),
+    # the maps' hybrid fit without the half-shifted match that cancels its bias: the default before 2026-12-24
+    "guided, hybrid maps": dict(guide_options=GuideOptions(matcher="two-sided")),
 }
 
 

@@ -64,15 +64,17 @@ ALL_CASES = ("synthetic:2,synthetic:4,lytro_2067_row05:2,lytro_2067_row05:4,hci_
 COLUMN_CASES = {"hci_tower_4d_column4": ("hci_tower_4d", 4)}
 LENSLET_SCENES = {"lytro_2067_row05"}  # decoded from a lenslet camera: the "lenslet" points and baselines run here
 LENSLET_BASELINES = ((False, "DIBR lenslet"), ("auto", "DIBR outer lenslet"))  # (dibr's outer, label)
-# the bench's per-pixel maps: lfcl's default matcher (the hybrid sub-pixel fit), the same
-# with the parabola fit alone (lfcl's maps before 2026-12-22's hybrid) and with the
-# equiangular fit alone (README "The disparity maps"), and the one-sided matcher before
-# 2026-12-22 (lfcl.disparity.MATCHERS), all given to every DIBR so the strongest keeps any of them
+# the bench's per-pixel maps: lfcl's default matcher (the hybrid sub-pixel fit, its bias
+# cancelled by a half-shifted match), the same with the parabola fit alone (lfcl's maps before
+# 2026-12-22's hybrid) and with the equiangular fit alone (README "The disparity maps"), the
+# one-sided matcher before 2026-12-22 (lfcl.disparity.MATCHERS), and the hybrid fit without
+# the half-shifted match (lfcl's maps from 2026-12-22 to 2026-12-24), all given to every DIBR
+# so the strongest keeps any of them
 MAP_KINDS = {"estimated": DEFAULT_MATCHER, "parabola": "two-sided-parabola", "equiangular": "two-sided-equiangular",
-             "pair-matched": "pair"}
+             "pair-matched": "pair", "hybrid": "two-sided"}
 # the summary table's short names of the maps (and of Backgammon's true ones)
 MAP_SHORT = {"estimated": "est.", "ground truth": "GT", "parabola": "par.", "equiangular": "equi.",
-             "pair-matched": "pair"}
+             "pair-matched": "pair", "hybrid": "hyb."}
 # the DIBR baselines (label, sampler, outer views): Keys cubic sampling (the floor, as in
 # 9919d92), Lanczos-3 (stronger on the clean scenes) and Lanczos-6 (since 2026-12-22: strongest
 # where the maps are exact), each again with the outer views where the inputs choose them
@@ -203,9 +205,10 @@ def band_maps(inputs: np.ndarray, rows: int, y0: int, disparity, matcher: str = 
 def load_case(name: str, rate: int, rows: int):
     """A band of ``rows`` image rows: truth (all views), disparity range (px between inputs),
     and DIBR disparity maps of the inputs: one per MAP_KINDS entry and "ground truth" where
-    known ("estimated": lfcl's default, the two-sided matcher with the hybrid sub-pixel fit;
-    "parabola" and "equiangular": the same with one fit alone; "pair-matched": its
-    one-sided matcher before 2026-12-22, so that no baseline loses what the old maps gave it)."""
+    known ("estimated": lfcl's default, the two-sided matcher with the hybrid sub-pixel fit and
+    its bias cancelled; "hybrid": the same uncancelled, lfcl's maps before 2026-12-24;
+    "parabola" and "equiangular": one fit alone; "pair-matched": its one-sided matcher before
+    2026-12-22, so that no baseline loses what the old maps gave it)."""
     if name == "synthetic":
         scene = make_scene(height=rows, width=256, disparities=(0.0, 1.0, 2.0), seed=3)
         truth = (np.clip(scene.views(np.arange(4 * rate + 1) / rate), 0, 1) * 255).round().astype(np.uint8)

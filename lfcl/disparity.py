@@ -136,15 +136,27 @@ def refine_disparity(a: np.ndarray, b: np.ndarray, d: np.ndarray, radius: int = 
     return d
 
 
-# "two-sided" (the default) with the hybrid sub-pixel fit (the parabola where a match is near
-# exact, the equiangular fit where its cost says the shift falls between whole pixels: since
-# 2026-12-22, DIBR +0.06 dB on 67 real bands and the disparity sweep's whole-pixel points
-# kept); "two-sided-parabola" and "two-sided-equiangular" the same matcher with one fit alone
-# (the parabola locks fractional shifts toward whole pixels, the equiangular fit moves exact
-# matches further off) and "pair" the one-sided matcher before it, all kept to reproduce
-# earlier figures and as the benches' baselines (README "The disparity maps")
-MATCHERS = ("two-sided", "two-sided-parabola", "two-sided-equiangular", "pair")
+# "two-sided-halfshift" (the default since 2026-12-24): the two-sided matcher with the hybrid
+# sub-pixel fit, its bias cancelled by a second match against the neighbours shifted by half a
+# pixel (:func:`_half_shift_cancelled`; on the disparity sweep's natural texture the worst
+# point away from the exact-render peaks +0.4 ... +2.2 dB, no such point lower on either
+# texture; lfcl's render on 67 real bands +0.019 dB on average, 5 below -0.05 and 11 above
+# +0.05; README "The disparity maps"); "two-sided" the same without the cancellation (the
+# default from 2026-12-22: the parabola where a match is near exact, the equiangular fit where
+# its cost says the shift falls between whole pixels); "two-sided-parabola" and
+# "two-sided-equiangular" the same matcher with one fit alone (the parabola locks fractional
+# shifts toward whole pixels, the equiangular fit moves exact matches further off) and "pair"
+# the one-sided matcher before it, all kept to reproduce earlier figures and as the benches'
+# baselines
+MATCHERS = ("two-sided-halfshift", "two-sided", "two-sided-parabola", "two-sided-equiangular", "pair")
 DEFAULT_MATCHER = MATCHERS[0]  # every signature that takes a matcher defaults to this one name
+# each two-sided matcher's sub-pixel fit and whether it cancels the fit's bias by a half-shifted match
+TWO_SIDED_FITS = {"two-sided": ("hybrid", False), "two-sided-parabola": ("parabola", False),
+                  "two-sided-equiangular": ("equiangular", False), "two-sided-halfshift": ("hybrid", True)}
+# Lanczos-3 for the neighbours' half-pixel shift: on one layer of broadband / natural texture
+# (0 ... 3 px in sixths) the hybrid fit's largest median bias 0.067 / 0.037 px falls to 0.012 /
+# 0.006 (Lanczos-6: 0.006 / 0.004, with longer ringing at the depth edges of real views)
+HALF_SHIFT_LOBES = 3
 # the hybrid fit's cost ratio c1 / max(c0, c2) at and above which it takes the equiangular
 # offset alone (below it a linear mix toward the parabola): SAD's ideal V with the true shift
 # delta px off the best whole one has ratio |delta| / (1 + |delta|), 0.2 at delta = 1/4, and
@@ -171,13 +183,31 @@ def _shift_costs(a: np.ndarray, b: np.ndarray, step: int, shifts: np.ndarray, ra
     return costs
 
 
-def _two_sided_costs(gray: np.ndarray, i: int, shifts: np.ndarray, radius: int) -> np.ndarray:
+def _half_shifted(b: np.ndarray, direction: int, lobes: int = HALF_SHIFT_LOBES) -> np.ndarray:
+    """b(x - direction / 2) along the last axis: a windowed-sinc (Lanczos) half-pixel shift,
+    its taps normalised to 1, edges replicated."""
+    m = np.arange(1 - lobes, lobes + 1)  # b(x - direction m) weighs in at distance m - 1/2
+    taps = np.sinc(m - 0.5) * np.sinc((m - 0.5) / lobes)
+    taps = (taps / taps.sum()).astype(np.float32)
+    w, pad = b.shape[-1], lobes + 1
+    padded = np.pad(b, ((0, 0), (pad, pad)), mode="edge")
+    out = np.zeros(b.shape, dtype=np.float32)
+    for k, tap in zip(m, taps):
+        s = direction * int(k)
+        out += tap * padded[:, pad - s : pad - s + w]
+    return out
+
+
+def _two_sided_costs(gray: np.ndarray, i: int, shifts: np.ndarray, radius: int, half: bool = False) -> np.ndarray:
     """View i's cost volume against both neighbours: where the two sides' best shifts agree
     within 1 px, their sum (two baselines average the noise, and a false match on one side is
     rarely the other side's best too); elsewhere the side whose best cost is lower, doubled (the other
-    side's view of the pixel is occluded or leaves its image). An end view has one side."""
+    side's view of the pixel is occluded or leaves its image). An end view has one side.
+    ``half``: each neighbour shifted by half a pixel first, so that cost k is that of shift
+    ``shifts[k] + 1/2`` (:func:`_half_shift_cancelled`)."""
     n = len(gray)
-    sides = [_shift_costs(gray[i], gray[j], j - i, shifts, radius) for j in (i - 1, i + 1) if 0 <= j < n]
+    sides = [_shift_costs(gray[i], _half_shifted(gray[j], j - i) if half else gray[j], j - i, shifts, radius)
+             for j in (i - 1, i + 1) if 0 <= j < n]
     if len(sides) == 1:
         return sides[0]
     left, right = sides
@@ -201,11 +231,7 @@ def _subpixel_minimum(costs: np.ndarray, shifts: np.ndarray, fit: str) -> tuple[
     (the default): the parabola's offset where the best cost is 0 against the higher
     neighbour's, the equiangular one from ``HYBRID_EXACT`` of it, linearly between, so both
     cases get the better of the two (README "The disparity maps")."""
-    best = np.argmin(costs, axis=0)
-    inner = np.clip(best, 1, len(shifts) - 2)
-    c0 = np.take_along_axis(costs, (inner - 1)[None], 0)[0]
-    c1 = np.take_along_axis(costs, inner[None], 0)[0]
-    c2 = np.take_along_axis(costs, (inner + 1)[None], 0)[0]
+    best, inner, c0, c1, c2 = _best_three(costs)
     higher = np.maximum(c0, c2)
 
     def parabola() -> np.ndarray:
@@ -219,11 +245,26 @@ def _subpixel_minimum(costs: np.ndarray, shifts: np.ndarray, fit: str) -> tuple[
     elif fit == "equiangular":
         offset = equiangular()
     elif fit == "hybrid":  # the parabola where the match is near exact, the V where its cost says it falls between
-        weight = np.clip(c1 / np.maximum(higher, 1e-12) / HYBRID_EXACT, 0.0, 1.0)
+        weight = _between_weight(c0, c1, c2)
         offset = weight * equiangular() + (1.0 - weight) * parabola()
     else:
         raise ValueError(f"fit must be parabola, equiangular or hybrid, got {fit!r}")
     return shifts[inner] + np.clip(offset, -0.5, 0.5), (best > 0) & (best < len(shifts) - 1)
+
+
+def _best_three(costs: np.ndarray):
+    """The best shift's index per pixel, that index kept off the bounds, and the costs there and on either side."""
+    best = np.argmin(costs, axis=0)
+    inner = np.clip(best, 1, len(costs) - 2)
+    c0, c1, c2 = (np.take_along_axis(costs, (inner + k)[None], 0)[0] for k in (-1, 0, 1))
+    return best, inner, c0, c1, c2
+
+
+def _between_weight(c0: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> np.ndarray:
+    """0 where the best whole shift matches exactly (its cost 0 against the higher neighbour's),
+    1 where the cost ratio says the true shift falls between whole pixels (``HYBRID_EXACT`` and
+    above), linearly between: the hybrid fit's and the bias cancellation's weight."""
+    return np.clip(c1 / np.maximum(np.maximum(c0, c2), 1e-12) / HYBRID_EXACT, 0.0, 1.0)
 
 
 def _vertex_offset(c0: np.ndarray, c2: np.ndarray, curvature: np.ndarray) -> np.ndarray:
@@ -304,13 +345,33 @@ def _pair_maps(gray: np.ndarray, search: int, radius: int, refine: bool) -> np.n
     return maps
 
 
-def _two_sided_maps(gray: np.ndarray, search: int, radius: int, refine: bool, fit: str) -> np.ndarray:
+def _half_shift_cancelled(gray: np.ndarray, i: int, shifts: np.ndarray, radius: int, fit: str,
+                          whole: np.ndarray, costs: np.ndarray) -> np.ndarray:
+    """View i's sub-pixel map with the fit's bias cancelled (Shimizu and Okutomi 2001): the
+    same match again with the neighbours shifted by half a pixel, whose estimate (plus 1/2)
+    errs the other way, since a fit's bias repeats every pixel and changes sign every half
+    pixel; their mean where the two agree within 1/2 px, ``whole`` (the unshifted estimate,
+    from ``costs``) elsewhere and, by :func:`_between_weight`, where the whole shift matches
+    exactly (the half-shifted match is then the one that falls between pixels, and its
+    estimate the one that errs).  Twice the matcher's cost-volume time."""
+    half, _ = _subpixel_minimum(_two_sided_costs(gray, i, shifts, radius, half=True), shifts, fit)
+    half = half + 0.5
+    _, _, c0, c1, c2 = _best_three(costs)
+    weight = np.where(np.abs(whole - half) <= 0.5, 0.5 * _between_weight(c0, c1, c2), 0.0)
+    return whole + weight * (half - whole)
+
+
+def _two_sided_maps(gray: np.ndarray, search: int, radius: int, refine: bool, fit: str,
+                    cancel_bias: bool = False) -> np.ndarray:
     n = len(gray)
     shifts = np.arange(-search, search + 1)
     raw = np.empty(gray.shape, dtype=np.float64)
     ok = np.empty(gray.shape, dtype=bool)
     for i in range(n):
-        raw[i], interior = _subpixel_minimum(_two_sided_costs(gray, i, shifts, radius), shifts, fit)
+        costs = _two_sided_costs(gray, i, shifts, radius)
+        raw[i], interior = _subpixel_minimum(costs, shifts, fit)
+        if cancel_bias:
+            raw[i] = _half_shift_cancelled(gray, i, shifts, radius, fit, raw[i], costs)
         ok[i] = interior & _textured(gray[i], radius, search)
     ok &= _maps_consistent(raw)
     for i in range(n):  # an isolated match that the row fill would spread as "background"
@@ -330,12 +391,15 @@ def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radiu
                    refine: bool = False, matcher: str = DEFAULT_MATCHER) -> np.ndarray:
     """Per-view, per-pixel disparity (n, H, W) in px between consecutive views, for DIBR.
 
-    ``matcher="two-sided"`` (the default): each view is matched against both neighbours at
-    once (:func:`_two_sided_costs`), the maps are checked against each other (a view's
-    disparity must land on a pixel of its neighbour with the same disparity, within 1 px)
-    and against their local median (``OUTLIER_RADIUS``); the best whole shift is refined by
-    the hybrid fit (:func:`_subpixel_minimum`; ``"two-sided-parabola"`` and
-    ``"two-sided-equiangular"``: by one fit alone, lfcl's maps before and a baseline).
+    ``matcher="two-sided-halfshift"`` (the default): each view is matched against both
+    neighbours at once (:func:`_two_sided_costs`), the maps are checked against each other (a
+    view's disparity must land on a pixel of its neighbour with the same disparity, within 1
+    px) and against their local median (``OUTLIER_RADIUS``); the best whole shift is refined
+    by the hybrid fit (:func:`_subpixel_minimum`), whose bias a second match against the
+    neighbours shifted by half a pixel cancels (:func:`_half_shift_cancelled`).
+    ``"two-sided"``: the same without the cancellation (lfcl's maps from 2026-12-22 to
+    2026-12-24); ``"two-sided-parabola"`` and ``"two-sided-equiangular"``: by one fit alone
+    (lfcl's maps before, and a baseline).
     Against the one-sided ``"pair"`` matcher (each view against its right neighbour, checked
     by matching back; lfcl's maps before 2026-12-22, kept to reproduce earlier figures) it
     lifts DIBR by up to 2.3 dB where one neighbour alone leaves the match ambiguous over a
@@ -354,8 +418,8 @@ def disparity_maps(views: np.ndarray, *, max_disparity: int | None = None, radiu
     search = int(max_disparity) if max_disparity else int(min(48, max(4, w // 8)))
     if matcher == "pair":
         return _pair_maps(gray, search, radius, refine)
-    fit = matcher.removeprefix("two-sided-") if matcher != DEFAULT_MATCHER else "hybrid"
-    return _two_sided_maps(gray, search, radius, refine, fit)
+    fit, cancel_bias = TWO_SIDED_FITS[matcher]
+    return _two_sided_maps(gray, search, radius, refine, fit, cancel_bias)
 
 
 def propagate_disparity(center: np.ndarray, center_index: int, n: int) -> np.ndarray:

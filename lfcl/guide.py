@@ -95,8 +95,9 @@ class GuideOptions:
     # whole, as before 2026-12-21; README "Guidance")
     residual: bool = True
     refine_maps: bool = False  # sub-pixel refinement of the estimated maps (lfcl.disparity.refine_disparity)
-    # the estimated maps' matcher (lfcl.disparity.MATCHERS): "two-sided" with the hybrid
-    # sub-pixel fit; "two-sided-parabola" reproduces lfcl's maps before 2026-12-22's hybrid fit
+    # the estimated maps' matcher (lfcl.disparity.MATCHERS): "two-sided-halfshift", the hybrid
+    # sub-pixel fit with its bias cancelled; "two-sided" reproduces lfcl's maps before 2026-12-24,
+    # "two-sided-parabola" those before 2026-12-22's hybrid fit
     matcher: str = DEFAULT_MATCHER
     # the render's row sampler: cubic | lanczos3 | lanczos6 | auto (chosen once per light field from the
     # inputs, lfcl.baselines.choose_interpolation; README "The render's interpolation")

@@ -6,7 +6,7 @@ import pytest
 from lfcl.baselines import INTERPOLATIONS, blend, choose_interpolation, dibr, fill_holes, forward_warp
 from lfcl.disparity import disparity_maps, propagate_disparity
 from lfcl.metrics import psnr
-from lfcl.synthetic import make_scene
+from lfcl.synthetic import layer_views, make_scene
 
 
 def test_blend_midpoint_is_the_mean():
@@ -72,8 +72,9 @@ def test_propagated_constant_map_stays_constant():
 def test_sub_pixel_refinement_removes_pixel_locking():
     """The parabola through SAD costs pulls fractional disparities toward whole pixels
     (0.13-0.17 px here); the equiangular fit halves that (0.08-0.09 px), and so does the
-    default hybrid fit, which takes the equiangular offset where the best cost is well above
-    0; the Gauss-Newton refinement recovers them (one broadband layer, exact sub-pixel shifts)."""
+    hybrid fit, which takes the equiangular offset where the best cost is well above 0; the
+    default (the hybrid fit's bias cancelled by a half-shifted match) and the Gauss-Newton
+    refinement recover them (one broadband layer, exact sub-pixel shifts)."""
     rng = np.random.default_rng(0)
     f = rng.uniform(0.01, 0.45, 40)
     ph = rng.uniform(0, 2 * np.pi, 40)
@@ -83,13 +84,15 @@ def test_sub_pixel_refinement_removes_pixel_locking():
                           for i in range(3)])[:, None].repeat(8, axis=1)
         parabola = disparity_maps(views, max_disparity=6, matcher="two-sided-parabola")
         equiangular = disparity_maps(views, max_disparity=6, matcher="two-sided-equiangular")
-        hybrid = disparity_maps(views, max_disparity=6)
-        refined = disparity_maps(views, max_disparity=6, refine=True)
+        hybrid = disparity_maps(views, max_disparity=6, matcher="two-sided")
+        default = disparity_maps(views, max_disparity=6)
+        refined = disparity_maps(views, max_disparity=6, refine=True, matcher="two-sided")
         inner = (slice(None), slice(None), slice(12, -12))
         locked = abs(np.median(parabola[inner]) - d)
         assert locked > 0.1  # locked toward the nearest whole pixel
         assert abs(np.median(equiangular[inner]) - d) < 0.65 * locked  # 0.078-0.087 px against 0.130-0.169
         assert abs(np.median(hybrid[inner]) - d) < 0.65 * locked
+        assert abs(np.median(default[inner]) - d) < 0.25 * locked
         assert abs(np.median(refined[inner]) - d) < 0.02  # no bias left
         assert np.median(np.abs(refined[inner] - d)) < 0.4 * np.median(np.abs(parabola[inner] - d))
 
@@ -104,15 +107,34 @@ def test_the_hybrid_fit_keeps_the_parabola_on_an_exact_whole_pixel_match():
     views = np.stack([texture[40 - 2 * i: 360 - 2 * i] for i in range(3)])[:, None].repeat(8, axis=1)
     inner = (slice(None), slice(None), slice(12, -12))
     errors = {m: np.abs(disparity_maps(views, max_disparity=6, matcher=m)[inner] + 2.0).mean()  # HCI sign: -2
-              for m in ("two-sided", "two-sided-parabola", "two-sided-equiangular")}
+              for m in ("two-sided", "two-sided-parabola", "two-sided-equiangular", "two-sided-halfshift")}
     assert errors["two-sided-equiangular"] > 1.4 * errors["two-sided-parabola"], errors  # 0.031 against 0.017 px
     assert errors["two-sided"] < 1.05 * errors["two-sided-parabola"], errors  # the same to 1e-8 px here
+    # the bias cancellation leaves an exact match alone (its half-shifted twin is the inexact one)
+    assert errors["two-sided-halfshift"] < 1.05 * errors["two-sided"], errors
 
 
-def test_only_the_default_matcher_takes_the_hybrid_fit(monkeypatch):
+def test_the_half_shifted_match_cancels_the_sub_pixel_bias():
+    """A sub-pixel fit's bias repeats every pixel and changes sign every half pixel, so the
+    mean of the estimate and that of the same match with the neighbours shifted by half a
+    pixel (``two-sided-halfshift``, Shimizu and Okutomi 2001) cancels most of it: on one
+    broadband layer at fractional disparities (0 ... 3 px in sixths) the hybrid fit's median
+    error is up to 0.066 px, the cancelled one's up to 0.012; whole-pixel layers stay exact."""
+    errors = {"two-sided": [], "two-sided-halfshift": []}
+    for d in np.arange(0, 3.01, 1 / 6):
+        views = layer_views(float(d), 3, 1, "broadband", rows=16, width=160)
+        for m in errors:
+            errors[m].append(np.median(disparity_maps(views, max_disparity=6, matcher=m)[1][:, 20:-20]) - d)
+    hybrid, cancelled = (np.abs(errors[m]) for m in errors)
+    assert hybrid.max() > 0.05, hybrid  # 0.066
+    assert cancelled.max() < 0.3 * hybrid.max(), cancelled  # 0.012
+    assert cancelled[::6].max() < 1e-6  # the whole-pixel layers (0, 1, 2, 3 px)
+
+
+def test_only_the_hybrid_matchers_take_the_hybrid_fit(monkeypatch):
     """The pair matcher, the parabola-fit matcher and the range estimate keep the parabola
     (their stored figures stay reproducible): moving the hybrid fit's threshold moves the
-    default maps only."""
+    default maps and the uncancelled hybrid's only."""
     import lfcl.disparity as disparity
 
     scene = make_scene(height=24, width=128, disparities=(1.3, 2.6), seed=3)
@@ -122,7 +144,7 @@ def test_only_the_default_matcher_takes_the_hybrid_fit(monkeypatch):
     monkeypatch.setattr(disparity, "HYBRID_EXACT", 1.0)
     for m in disparity.MATCHERS:
         after = disparity_maps(views, max_disparity=6, matcher=m)
-        if m == "two-sided":
+        if m in ("two-sided", "two-sided-halfshift"):  # both take the hybrid fit
             assert np.abs(after - before[m]).max() > 1e-3
         else:
             np.testing.assert_array_equal(after, before[m])

@@ -93,16 +93,16 @@ def test_every_matcher_default_is_the_one_name():
     import lfcl.grid
     from lfcl.guide import GuideOptions
 
-    assert DEFAULT_MATCHER == "two-sided"
+    assert DEFAULT_MATCHER == "two-sided-halfshift"
     for fn in (disparity_maps, lfcl.api.guide_maps, lfcl.baselines.dibr_grid, lfcl.grid.grid_render):
         assert inspect.signature(fn).parameters["matcher"].default is DEFAULT_MATCHER, fn.__name__
     assert {f.name: f.default for f in dataclasses.fields(GuideOptions)}["matcher"] is DEFAULT_MATCHER
 
 
 def test_an_unknown_matcher_is_refused():
-    assert MATCHERS == ("two-sided", "two-sided-parabola", "two-sided-equiangular", "pair")
-    with pytest.raises(ValueError, match="matcher must be one of two-sided, two-sided-parabola, two-sided-equiangular, "
-                                         "pair"):
+    assert MATCHERS == ("two-sided-halfshift", "two-sided", "two-sided-parabola", "two-sided-equiangular", "pair")
+    with pytest.raises(ValueError, match="matcher must be one of two-sided-halfshift, two-sided, two-sided-parabola, "
+                                         "two-sided-equiangular, pair"):
         disparity_maps(np.zeros((2, 4, 8)), max_disparity=2, matcher="sgm")
 
 

@@ -159,7 +159,8 @@ def test_the_render_keeps_at_least_the_floor_where_both_inputs_see_the_pixel():
      "GuideOptions.interpolation must be auto or one of cubic, lanczos3, lanczos6, got 'sinc'"),
     ("outer", "yes", "GuideOptions.outer must be one of auto, on, off, got 'yes'"),
     ("matcher", "sgm",
-     "GuideOptions.matcher must be one of two-sided, two-sided-parabola, two-sided-equiangular, pair, got 'sgm'"),
+     "GuideOptions.matcher must be one of two-sided-halfshift, two-sided, two-sided-parabola, "
+     "two-sided-equiangular, pair, got 'sgm'"),
 ])
 def test_guide_options_out_of_range_are_refused_naming_the_field(field, value, message):
     with pytest.raises(ValueError, match=f"^{re.escape(message)}$"):

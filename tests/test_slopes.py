@@ -18,14 +18,14 @@ def _score(d, rate=4, kind="natural", **options):
 def test_a_fractional_disparity_is_not_worse_than_its_whole_neighbours():
     """The default (guided) solve, one layer, range 0..4 px given, fast preset: at every third
     of a pixel between 1 and 3 px, PSNR within a stated margin of the worse of the two
-    whole-pixel neighbours, and above a floor.  Measured (2026-12-22, the render's sampler
-    Lanczos-6 at every point): natural 47.6-49.7 dB between whole pixels, 51.2-54.6 at them;
-    broadband 36.1-37.4 and 36.2-37.6.  The margin is the block matcher's: whole-pixel
-    disparities are matched exactly, fractional ones with a sub-pixel bias toward whole
-    pixels (2.33 px is estimated at 2.18), which costs the natural texture up to 3.6 dB
-    (refined maps: up to 1.9).  The floors are above every point with the Lanczos-3 render
-    (natural 42.7-49.1, broadband 28.0-31.5)."""
-    for kind, margin, floor in (("natural", 4.0, 46.5), ("broadband", 1.5, 35.0)):
+    whole-pixel neighbours, and above a floor.  Measured (2026-12-24, the maps' sub-pixel bias
+    cancelled by a half-shifted match, the render's sampler Lanczos-6 at every point): natural
+    49.2-50.6 dB between whole pixels, 51.2-54.2 at them (at most 2.0 below the worse
+    neighbour; with the uncancelled hybrid fit of before 48.0-49.4, up to 3.2 below: the
+    matcher's bias toward whole pixels); broadband 37.9-38.4 between, 36.1-37.5 at them (the
+    hybrid fit: 36.4-38.1).  The floors are above every point with the Lanczos-3 render
+    (natural 42.7-49.1, broadband 28.0-31.5) and with the uncancelled maps' natural 48.0."""
+    for kind, margin, floor in (("natural", 2.5, 48.5), ("broadband", 0.5, 37.0)):
         whole = {d: _score(float(d), kind=kind) for d in (1, 2, 3)}
         for d in (1 + 1 / 3, 1 + 2 / 3, 2 + 1 / 3, 2 + 2 / 3):
             lo, hi = int(np.floor(d)), int(np.ceil(d))
