@@ -18,6 +18,7 @@ import numpy as np
 
 from . import __version__
 from .baselines import INTERPOLATIONS
+from .disparity import DEFAULT_MATCHER, MATCHERS
 from .guide import OUTER_CHOICES, UNSHIFTED_LIMIT, GuideOptions
 from .options import (
     FFT_SIZES,
@@ -149,6 +150,11 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
                    help="the guide's render also mixes in the next input on each side where it sees the same "
                         "surface and agrees; auto (default): where the inputs predict each other better with them "
                         "(README 'The outer views')")
+    g.add_argument("--matcher", choices=MATCHERS, default=DEFAULT_MATCHER,
+                   help="the guide's per-view disparity maps: two-sided-halfshift (default: both neighbours, the "
+                        "sub-pixel fit's bias cancelled by a half-shifted match), two-sided (the maps before "
+                        "2026-12-24), two-sided-parabola / -equiangular (one sub-pixel fit alone) or pair (each "
+                        "view against its right neighbour; README 'The disparity maps')")
     g.add_argument("--small-change", type=_share, default=0.0, metavar="SHARE",
                    help="keep the render where the solve changes it by less than about SHARE of each EPI's range "
                         "(0.08 lifted HCI Tower 4-D's columns 0.06-0.10 dB and cost Backgammon 0.08-0.19; "
@@ -345,6 +351,7 @@ def solver_settings(args) -> dict:
                 lenslet=args.lenslet, guide_options=GuideOptions(interpolation=args.render_interpolation,
                                                                      unshifted=args.unshifted,
                                                                      outer=args.outer_views,
+                                                                     matcher=args.matcher,
                                                                      small_change=args.small_change))
 
 

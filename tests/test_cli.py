@@ -139,3 +139,16 @@ def test_small_change_reaches_the_guide_and_is_checked(capsys):
     with pytest.raises(SystemExit) as exc:
         build_parser().parse_args(["reconstruct", "in", "-o", "out", "--rate", "2", "--small-change", "1.5"])
     assert exc.value.code == 2 and "must be between 0 and 1, got '1.5'" in capsys.readouterr().err
+
+
+def test_the_matcher_reaches_the_guide_and_is_checked(capsys):
+    from lfcl.cli import build_parser, solver_settings
+    from lfcl.disparity import DEFAULT_MATCHER
+
+    args = build_parser().parse_args(["reconstruct", "in", "-o", "out", "--rate", "2", "--matcher", "two-sided"])
+    assert solver_settings(args)["guide_options"].matcher == "two-sided"
+    args = build_parser().parse_args(["reconstruct", "in", "-o", "out", "--rate", "2"])
+    assert solver_settings(args)["guide_options"].matcher == DEFAULT_MATCHER == "two-sided-halfshift"
+    with pytest.raises(SystemExit) as exc:
+        build_parser().parse_args(["reconstruct", "in", "-o", "out", "--rate", "2", "--matcher", "sgm"])
+    assert exc.value.code == 2 and "invalid choice: 'sgm'" in capsys.readouterr().err
