@@ -154,8 +154,9 @@ DEFAULT_MATCHER = MATCHERS[0]  # every signature that takes a matcher defaults t
 TWO_SIDED_FITS = {"two-sided": ("hybrid", False), "two-sided-parabola": ("parabola", False),
                   "two-sided-equiangular": ("equiangular", False), "two-sided-halfshift": ("hybrid", True)}
 # Lanczos-3 for the neighbours' half-pixel shift: on one layer of broadband / natural texture
-# (0 ... 3 px in sixths) the hybrid fit's largest median bias 0.067 / 0.037 px falls to 0.012 /
-# 0.006 (Lanczos-6: 0.006 / 0.004, with longer ringing at the depth edges of real views)
+# (0 ... 3 px in sixths) the hybrid fit's largest median bias 0.066 / 0.038 px falls to 0.012 /
+# 0.011; a Lanczos-6 shift moved the disparity sweep at D = 4 / 8 by less than 0.1 dB (README
+# "Quality against where a disparity falls"), for a longer ringing at real depth edges
 HALF_SHIFT_LOBES = 3
 # the hybrid fit's cost ratio c1 / max(c0, c2) at and above which it takes the equiangular
 # offset alone (below it a linear mix toward the parabola): SAD's ideal V with the true shift
@@ -252,7 +253,7 @@ def _subpixel_minimum(costs: np.ndarray, shifts: np.ndarray, fit: str) -> tuple[
     return shifts[inner] + np.clip(offset, -0.5, 0.5), (best > 0) & (best < len(shifts) - 1)
 
 
-def _best_three(costs: np.ndarray):
+def _best_three(costs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The best shift's index per pixel, that index kept off the bounds, and the costs there and on either side."""
     best = np.argmin(costs, axis=0)
     inner = np.clip(best, 1, len(costs) - 2)
