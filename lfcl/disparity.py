@@ -221,7 +221,8 @@ def _two_sided_costs(gray: np.ndarray, i: int, shifts: np.ndarray, radius: int, 
     return total
 
 
-def _subpixel_minimum(costs: np.ndarray, shifts: np.ndarray, fit: str) -> tuple[np.ndarray, np.ndarray]:
+def _subpixel_minimum(costs: np.ndarray, shifts: np.ndarray, fit: str,
+                      three: tuple[np.ndarray, ...] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The best shift per pixel, refined through its two neighbours' costs, and whether the
     best is inside the searched range (not at a bound).  ``fit="parabola"``: the parabola
     through the three costs; ``"equiangular"``: two lines of equal and opposite slope, the
@@ -232,7 +233,7 @@ def _subpixel_minimum(costs: np.ndarray, shifts: np.ndarray, fit: str) -> tuple[
     (the default): the parabola's offset where the best cost is 0 against the higher
     neighbour's, the equiangular one from ``HYBRID_EXACT`` of it, linearly between, so both
     cases get the better of the two (README "The disparity maps")."""
-    best, inner, c0, c1, c2 = _best_three(costs)
+    best, inner, c0, c1, c2 = _best_three(costs) if three is None else three
     higher = np.maximum(c0, c2)
 
     def parabola() -> np.ndarray:
@@ -347,18 +348,17 @@ def _pair_maps(gray: np.ndarray, search: int, radius: int, refine: bool) -> np.n
 
 
 def _half_shift_cancelled(gray: np.ndarray, i: int, shifts: np.ndarray, radius: int, fit: str,
-                          whole: np.ndarray, costs: np.ndarray) -> np.ndarray:
+                          whole: np.ndarray, between: np.ndarray) -> np.ndarray:
     """View i's sub-pixel map with the fit's bias cancelled (Shimizu and Okutomi 2001): the
     same match again with the neighbours shifted by half a pixel, whose estimate (plus 1/2)
     errs the other way, since a fit's bias repeats every pixel and changes sign every half
-    pixel; their mean where the two agree within 1/2 px, ``whole`` (the unshifted estimate,
-    from ``costs``) elsewhere and, by :func:`_between_weight`, where the whole shift matches
+    pixel; their mean where the two agree within 1/2 px, ``whole`` (the unshifted estimate)
+    elsewhere and, by ``between`` (its :func:`_between_weight`), where the whole shift matches
     exactly (the half-shifted match is then the one that falls between pixels, and its
     estimate the one that errs).  Twice the matcher's cost-volume time."""
     half, _ = _subpixel_minimum(_two_sided_costs(gray, i, shifts, radius, half=True), shifts, fit)
     half = half + 0.5
-    _, _, c0, c1, c2 = _best_three(costs)
-    weight = np.where(np.abs(whole - half) <= 0.5, 0.5 * _between_weight(c0, c1, c2), 0.0)
+    weight = np.where(np.abs(whole - half) <= 0.5, 0.5 * between, 0.0)
     return whole + weight * (half - whole)
 
 
@@ -370,9 +370,10 @@ def _two_sided_maps(gray: np.ndarray, search: int, radius: int, refine: bool, fi
     ok = np.empty(gray.shape, dtype=bool)
     for i in range(n):
         costs = _two_sided_costs(gray, i, shifts, radius)
-        raw[i], interior = _subpixel_minimum(costs, shifts, fit)
+        three = _best_three(costs)  # the best whole shift and its costs, for the fit and the cancellation
+        raw[i], interior = _subpixel_minimum(costs, shifts, fit, three)
         if cancel_bias:
-            raw[i] = _half_shift_cancelled(gray, i, shifts, radius, fit, raw[i], costs)
+            raw[i] = _half_shift_cancelled(gray, i, shifts, radius, fit, raw[i], _between_weight(*three[2:]))
         ok[i] = interior & _textured(gray[i], radius, search)
     ok &= _maps_consistent(raw)
     for i in range(n):  # an isolated match that the row fill would spread as "background"
