@@ -30,7 +30,7 @@ from .shearlets import FrameSpectra, frame_spectra
 from .solvers import make_solver
 
 __all__ = ["reconstruct", "reconstruct_with_info", "Reconstruction", "prepare_views", "plan_spectra", "solver_options",
-           "build_row_pass", "guide_maps"]
+           "build_row_pass", "guide_maps", "warn_unrectified"]
 
 DisparityArg = Union[None, float, Sequence[float]]
 
@@ -269,6 +269,7 @@ def reconstruct_with_info(
     progress: bool = False,
     disparity_maps: np.ndarray | None = None,
     channel_axis: int | None = -1,
+    check_rectified: bool = True,
     **options: Any,
 ) -> Reconstruction:
     """Like :func:`reconstruct` but also returns the plan, disparity, device and timing."""
@@ -279,6 +280,7 @@ def reconstruct_with_info(
         raise ValueError(f"rate must be an integer >= 1, got {rate!r}")
     rate = int(rate)
     settings = Options(**options)
+    rectification = warn_unrectified(arr) if check_rectified and rate > 1 else None
     drange = _parse_disparity(disparity)
     source = "given"
     if drange is None:
@@ -337,6 +339,8 @@ def reconstruct_with_info(
         bar.close()
     details = {"solve_wait_seconds": round(waited, 3), "rows_per_block": block_rows,
                "frame_channels": frame_channels(spectra), "guided": guided}
+    if rectification is not None:
+        details["rectification"] = rectification.describe()
     if hasattr(row_pass, "details"):
         details.update(row_pass.details())
     details.update(solver.details())
@@ -355,6 +359,7 @@ def reconstruct(
     progress: bool = False,
     disparity_maps: np.ndarray | None = None,
     channel_axis: int | None = -1,
+    check_rectified: bool = True,
     **options: Any,
 ) -> np.ndarray:
     """Synthesise the dense row of views between captured ones.
@@ -367,7 +372,9 @@ def reconstruct(
     when an OpenCL device exists).  device: anything :func:`lfcl.device.get_queue` accepts
     (None, "cpu" / "gpu", "0:1", a name, Device, Context, CommandQueue).
     disparity_maps: per-view disparity (n, H, W) for the guided solve (e.g. ground truth);
-    estimated when None.
+    estimated when None.  check_rectified: measure neighbouring views' vertical offset first
+    (:mod:`lfcl.rectification`) and warn (:class:`lfcl.rectification.RectificationWarning`)
+    where they are not rectified.
 
     Options (:class:`lfcl.options.Options`): quality "fast" | "balanced" (default) | "best"
     (:mod:`lfcl.presets`, measured); guide "dibr" (default: the disparity-guided solve,
@@ -380,7 +387,22 @@ def reconstruct(
     Returns the (n - 1) * rate + 1 views in the input's dtype and layout; captured views unchanged.
     """
     return reconstruct_with_info(views, rate, disparity=disparity, backend=backend, device=device, progress=progress,
-                                 disparity_maps=disparity_maps, channel_axis=channel_axis, **options).views
+                                 disparity_maps=disparity_maps, channel_axis=channel_axis,
+                                 check_rectified=check_rectified, **options).views
+
+
+def warn_unrectified(views: np.ndarray, across: str = "vertical", names: Sequence[str] | None = None):
+    """:func:`lfcl.rectification.check_rectification` on ``views``, with a
+    :class:`~lfcl.rectification.RectificationWarning` where they are not rectified; returns
+    what it found."""
+    import warnings
+
+    from .rectification import RectificationWarning, check_rectification
+
+    found = check_rectification(views, across=across)
+    if found.rectified is False:
+        warnings.warn(found.message(names), RectificationWarning, stacklevel=3)
+    return found
 
 
 def _progress_bar(total: int, enabled: bool, desc: str):

@@ -224,9 +224,18 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--resume", action="store_true",
                    help="finish an interrupted run in this output folder (the bands already done are kept)")
     r.add_argument("--preview", action="store_true", help="also write preview.gif (a sweep) and epi.png")
+    r.add_argument("--no-rectification-check", dest="check_rectified", action="store_false",
+                   help="skip measuring whether neighbouring inputs are rectified (see 'lfcl check')")
     r.add_argument("--workers", type=_positive_int, help="solve bands on N local Dask worker processes")
     r.add_argument("--scheduler", help="solve bands on a running Dask cluster, e.g. tcp://HOST:8786")
     _add_solver_options(r)
+
+    k = sub.add_parser("check", help="measure whether a row or grid of views is rectified (exit status 1 if not)")
+    k.add_argument("input", help="folder of views, as for 'reconstruct'")
+    k.add_argument("--every", type=_every, default=(1, 1), help="check every K-th view (KVxKH for a grid)")
+    k.add_argument("--grid", type=_grid, help="numbered files form a ROWSxCOLS grid, row-major, top row first")
+    k.add_argument("--pairs", type=_positive_int, default=4, help="neighbouring pairs to check along each line")
+    k.add_argument("--json", action="store_true", help="print what was found as one JSON object")
 
     e = sub.add_parser("evaluate", help="PSNR/SSIM/MAE of a reconstruction against ground-truth views")
     e.add_argument("output", help="folder written by 'lfcl reconstruct'")
@@ -270,6 +279,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return cmd_reconstruct(args)
         if args.command == "evaluate":
             return cmd_evaluate(args)
+        if args.command == "check":
+            return cmd_check(args)
         if args.command == "devices":
             return cmd_devices(args)
         if args.command == "cache":
@@ -418,6 +429,7 @@ def cmd_reconstruct_row(args) -> int:
             disparity = (cfg[0] * args.every, cfg[1] * args.every)
             source = f"parameters.cfg (disp_min, disp_max) x {args.every}"
     progress = not args.quiet and sys.stderr.isatty()
+    rectification = _check_row(folder.files) if args.check_rectified and args.rate > 1 else None
     names = output_names(folder, args.rate)
     out_dir.mkdir(parents=True, exist_ok=True)
     if (out_dir / MANIFEST).exists():
@@ -467,6 +479,7 @@ def cmd_reconstruct_row(args) -> int:
         "seconds": round(job.seconds, 3),
         "memory": {"budget_bytes": job.memory_budget, "peak_rss_bytes": job.peak_rss,
                    "rows_per_band": job.rows_per_band, "bands": job.bands, "bands_resumed": job.bands_resumed},
+        "rectification": rectification,
         "details": job.details,
     }
     _write_manifest(out_dir, manifest)
@@ -478,6 +491,54 @@ def cmd_reconstruct_row(args) -> int:
     print(f"lfcl: wrote {len(records)} views ({new} new) to {out_dir} in {job.seconds:.1f} s on {job.device}; "
           f"peak memory {job.peak_rss / 1e6:.0f} MB (budget {job.memory_budget / 1e6:.0f} MB)", file=sys.stderr)
     return 0
+
+
+def _check_row(files, across: str = "vertical") -> dict:
+    """The rectification check of one line of input files (:mod:`lfcl.rectification`, on the
+    whole images whatever --rows / --cols: it measures the rig), a warning line where they are
+    not rectified; what it found, for the manifest."""
+    from .rectification import check_files
+
+    found = check_files(files, across=across)
+    if found.rectified is False:
+        print(f"lfcl: warning: {found.message([Path(f).name for f in files])}", file=sys.stderr)
+    return found.describe()
+
+
+def cmd_check(args) -> int:
+    from .io import grid_shape, read_folder, read_grid
+    from .rectification import check_files
+
+    path = Path(args.input)
+    if grid_shape(path, args.grid) is not None:
+        folder = read_grid(path, every=args.every, grid=args.grid, load=False)
+        r, c = folder.shape
+        lines = []
+        if c > 1:
+            lines.append(("central row", folder.files[r // 2], "vertical"))
+        if r > 1:
+            lines.append(("central column", [folder.files[i][c // 2] for i in range(r)], "horizontal"))
+    else:
+        if args.every[0] != args.every[1]:
+            raise UserError(f"{path}: a row of views takes one --every (KVxKH is for grids)")
+        lines = [("row", read_folder(path, every=args.every[1], load=False).files, "vertical")]
+    report, ok = {}, True
+    for label, files, across in lines:
+        found = check_files(files, across=across, pairs=args.pairs)
+        report[label] = found.describe()
+        ok = ok and found.rectified is not False
+        if not args.json:
+            names = [Path(f).name for f in files]
+            verdict = {True: "rectified", False: "NOT rectified", None: "not measured (no textured tiles)"}
+            print(f"{label}: {verdict[found.rectified]} (limit {found.limit:g} px {across}ly at the corners)")
+            for p in found.pairs:
+                print(f"  {names[p.first]} -> {names[p.second]}: up to {p.edge:.2f} px, median {p.median:+.2f} px "
+                      f"({p.tiles} tiles)")
+            if found.rectified is False:
+                print(f"  {found.message(names)}")
+    if args.json:
+        print(json.dumps(report))
+    return 0 if ok else 1
 
 
 def _client(args):
@@ -521,6 +582,13 @@ def cmd_reconstruct_grid(args) -> int:
         raise UserError("the streamed grid runs rows first (--order rows); lfcl.reconstruct_grid offers the "
                         "other orders in memory")
     progress = not args.quiet and sys.stderr.isatty()
+    rectification = {}
+    if args.check_rectified:
+        central_row, central_column = folder.files[r // 2], [folder.files[i][c // 2] for i in range(r)]
+        if rx > 1:
+            rectification["rows"] = _check_row(central_row)
+        if ry > 1:
+            rectification["columns"] = _check_row(central_column, across="horizontal")
     names = grid_output_names(folder, (ry, rx))
     out_dir.mkdir(parents=True, exist_ok=True)
     if (out_dir / MANIFEST).exists():
@@ -574,6 +642,7 @@ def cmd_reconstruct_grid(args) -> int:
         "memory": {"budget_bytes": job.memory_budget, "peak_rss_bytes": job.peak_rss,
                    "rows_per_band": [p.rows_per_band for p in passes], "bands": sum(p.bands for p in passes),
                    "bands_resumed": sum(p.bands_resumed for p in passes)},
+        "rectification": rectification,
     }
     _write_manifest(out_dir, manifest)
     if args.preview:

@@ -27,7 +27,7 @@ from typing import Any, Union
 
 import numpy as np
 
-from .api import _disparity_maps, _parse_disparity, reconstruct_with_info
+from .api import _disparity_maps, _parse_disparity, reconstruct_with_info, warn_unrectified
 from .baselines import choose_render_for
 from .disparity import DEFAULT_MATCHER
 from .options import Options
@@ -70,6 +70,7 @@ class GridReconstruction:
     passes: list = field(default_factory=list)  # the Reconstruction of every row / column pass
     interpolation: str | None = None  # the guided render's sampler, one for every pass (None: unguided)
     outer: str | None = None  # the guided render's outer views, "on" or "off" for every pass (None: unguided)
+    rectification: dict = field(default_factory=dict)  # "rows" / "columns": the central row's and column's check
 
     def positions(self) -> np.ndarray:
         """(rows, cols, 2) (row, column) of every output view in input-view units."""
@@ -157,6 +158,7 @@ def reconstruct_grid_with_info(
     disparity_v=None,
     order: str = "rows",
     progress: bool = False,
+    check_rectified: bool = True,
     **options: Any,
 ) -> GridReconstruction:
     """Like :func:`reconstruct_grid`, returning a :class:`GridReconstruction` (the views, the
@@ -179,7 +181,13 @@ def reconstruct_grid_with_info(
                          "direction with a rate above 1")
     dh = _parse_disparity(disparity) or (_estimate(arr[r // 2]) if c > 1 else (0.0, 0.0))
     dv = _parse_disparity(disparity_v) or (_estimate(grid_column(arr, c // 2)) if r > 1 else (0.0, 0.0))
-    kw = dict(options, progress=progress)
+    rectification = {}
+    if check_rectified:  # once, on the central row and column (the passes' own checks are off)
+        if rx > 1:
+            rectification["rows"] = warn_unrectified(arr[r // 2]).describe()
+        if ry > 1:
+            rectification["columns"] = warn_unrectified(arr[:, c // 2], across="horizontal").describe()
+    kw = dict(options, progress=progress, check_rectified=False)
     settings = Options(**{k: v for k, v in options.items() if k in OPTION_NAMES})  # less backend, device, ...
     chosen: tuple[str | None, str | None] = (None, None)  # the grid's sampler and outer views (None: unguided)
     if settings.guide != "none":  # a guided solve: every pass renders with the grid's one sampler and outer choice
@@ -209,4 +217,5 @@ def reconstruct_grid_with_info(
         out = mean_of_orders(rows_first(), columns_first(), arr, (ry, rx))
     if grey:
         out = out[..., 0]
-    return GridReconstruction(out, (ry, rx), dh, dv, order, time.perf_counter() - start, records, *chosen)
+    return GridReconstruction(out, (ry, rx), dh, dv, order, time.perf_counter() - start, records, *chosen,
+                              rectification)
