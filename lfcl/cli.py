@@ -13,8 +13,12 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .io import ViewSource
 
 from . import __version__
 from .baselines import INTERPOLATIONS
@@ -190,6 +194,10 @@ def _add_solver_options(p: argparse.ArgumentParser) -> None:
                                     "like 0:1, or part of its name (see 'lfcl devices')")
 
 
+H5_AXES_HELP = ("an HDF5 light field's axes, one letter each: v (grid rows), u (columns, or a row's views), y, x, "
+                "c (default vuyxc for 5 axes; see lfcl.hdf5)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="lfcl", description="Densely sampled light fields from a few views (shearlet EPI inpainting).")
@@ -198,7 +206,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("reconstruct", help="synthesise the views between captured ones")
     r.add_argument("input", help="folder with one row of rectified views (left camera first), or a grid of views "
-                                 "(HCI input_CamNNN with parameters.cfg, Stanford out_YY_XX_*, numbered with --grid)")
+                                 "(HCI input_CamNNN with parameters.cfg, Stanford out_YY_XX_*, numbered with --grid), "
+                                 "or an HDF5 light field FILE.h5[::DATASET]")
+    r.add_argument("--h5-axes", help=H5_AXES_HELP)
     r.add_argument("-o", "--output", required=True,
                    help="output folder (created; must be empty or an earlier lfcl output)")
     r.add_argument("--rate", type=_rates, required=True,
@@ -231,7 +241,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_solver_options(r)
 
     k = sub.add_parser("check", help="measure whether a row or grid of views is rectified (exit status 1 if not)")
-    k.add_argument("input", help="folder of views, as for 'reconstruct'")
+    k.add_argument("input", help="folder of views or HDF5 light field, as for 'reconstruct'")
+    k.add_argument("--h5-axes", help=H5_AXES_HELP)
     k.add_argument("--every", type=_every, default=(1, 1), help="check every K-th view (KVxKH for a grid)")
     k.add_argument("--grid", type=_grid, help="numbered files form a ROWSxCOLS grid, row-major, top row first")
     k.add_argument("--pairs", type=_positive_int, default=4, help="neighbouring pairs to check along each line")
@@ -239,7 +250,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     e = sub.add_parser("evaluate", help="PSNR/SSIM/MAE of a reconstruction against ground-truth views")
     e.add_argument("output", help="folder written by 'lfcl reconstruct'")
-    e.add_argument("truth", help="folder of ground-truth views (the full row)")
+    e.add_argument("truth", help="folder of ground-truth views (the full row), or an HDF5 light field")
+    e.add_argument("--h5-axes", help="an HDF5 truth's axes (default: the ones the input was read with)")
     e.add_argument("--border", type=_nonnegative_int, default=0, help="crop this many pixels at each image edge")
     e.add_argument("--json", action="store_true", help="print the figures as one JSON object")
 
@@ -402,7 +414,7 @@ def _start_output(out_dir: Path) -> None:
 def cmd_reconstruct(args) -> int:
     from .io import grid_shape
 
-    if grid_shape(Path(args.input), args.grid) is not None:
+    if grid_shape(Path(args.input), args.grid, args.h5_axes) is not None:
         return cmd_reconstruct_grid(args)
     if args.every[0] != args.every[1] or args.rate[0] != args.rate[1]:
         raise UserError(f"{args.input}: a row of views takes one --rate and one --every (RVxRH is for grids)")
@@ -417,7 +429,7 @@ def cmd_reconstruct_row(args) -> int:
     from .jobs import run_row
 
     in_dir, out_dir = Path(args.input), Path(args.output)
-    folder = read_folder(in_dir, every=args.every, load=False)
+    folder = read_folder(in_dir, every=args.every, load=False, axes=args.h5_axes)
     _check_output_folder(out_dir, in_dir, args.resume)
     first = read_image(folder.files[0])
     rows = _parse_rows(args.rows, first.shape[0])
@@ -463,6 +475,7 @@ def cmd_reconstruct_row(args) -> int:
     manifest = {
         "lfcl_version": __version__,
         "input": str(in_dir.resolve()),
+        "h5_axes": _h5_axes(folder),
         "every": args.every,
         "rows": [rows.start, rows.stop],
         "cols": [cols.start, cols.stop],
@@ -493,6 +506,14 @@ def cmd_reconstruct_row(args) -> int:
     return 0
 
 
+def _h5_axes(folder) -> str | None:
+    """The axes an HDF5 input was read with (for 'evaluate' against the same file), else None."""
+    from .hdf5 import H5View
+
+    first = folder.files[0][0] if isinstance(folder.files[0], list) else folder.files[0]
+    return first.axes if isinstance(first, H5View) else None
+
+
 def _check_row(files, across: str = "vertical") -> dict:
     """The rectification check of one line of input files (:mod:`lfcl.rectification`, on the
     whole images whatever --rows / --cols: it measures the rig), a warning line where they are
@@ -510,8 +531,8 @@ def cmd_check(args) -> int:
     from .rectification import check_files
 
     path = Path(args.input)
-    if grid_shape(path, args.grid) is not None:
-        folder = read_grid(path, every=args.every, grid=args.grid, load=False)
+    if grid_shape(path, args.grid, args.h5_axes) is not None:
+        folder = read_grid(path, every=args.every, grid=args.grid, load=False, axes=args.h5_axes)
         r, c = folder.shape
         lines = []
         if c > 1:
@@ -521,14 +542,14 @@ def cmd_check(args) -> int:
     else:
         if args.every[0] != args.every[1]:
             raise UserError(f"{path}: a row of views takes one --every (KVxKH is for grids)")
-        lines = [("row", read_folder(path, every=args.every[1], load=False).files, "vertical")]
+        lines = [("row", read_folder(path, every=args.every[1], load=False, axes=args.h5_axes).files, "vertical")]
     report, ok = {}, True
     for label, files, across in lines:
         found = check_files(files, across=across, pairs=args.pairs)
         report[label] = found.describe()
         ok = ok and found.rectified is not False
         if not args.json:
-            names = [Path(f).name for f in files]
+            names = [f.name for f in files]
             verdict = {True: "rectified", False: "NOT rectified", None: "not measured (no textured tiles)"}
             print(f"{label}: {verdict[found.rectified]} (limit {found.limit:g} px {across}ly at the corners)")
             for p in found.pairs:
@@ -560,7 +581,7 @@ def cmd_reconstruct_grid(args) -> int:
     from .jobs import run_grid
 
     in_dir, out_dir = Path(args.input), Path(args.output)
-    folder = read_grid(in_dir, every=args.every, grid=args.grid, load=False)
+    folder = read_grid(in_dir, every=args.every, grid=args.grid, load=False, axes=args.h5_axes)
     _check_output_folder(out_dir, in_dir, args.resume)
     first = read_image(folder.files[0][0])
     rows = _parse_rows(args.rows, first.shape[0])
@@ -623,6 +644,7 @@ def cmd_reconstruct_grid(args) -> int:
     manifest = {
         "lfcl_version": __version__,
         "input": str(in_dir.resolve()),
+        "h5_axes": _h5_axes(folder),
         "grid": {"input_shape": [r, c], "output_shape": [len(names), len(names[0])],
                  "full_shape": list(folder.full_shape), "order": "rows"},
         "every": [ey, ex],
@@ -656,7 +678,7 @@ def cmd_reconstruct_grid(args) -> int:
     return 0
 
 
-def evaluate_folder(out_dir: Path, truth_dir: Path, border: int = 0) -> dict:
+def evaluate_folder(out_dir: Path, truth_dir: Path, border: int = 0, axes: str | None = None) -> dict:
     """Per-view PSNR/SSIM/MAE of the synthesised views of an lfcl output against the truth."""
     from .io import InputError, read_folder, read_image
     from .metrics import mae, peak_value, psnr, ssim
@@ -670,23 +692,24 @@ def evaluate_folder(out_dir: Path, truth_dir: Path, border: int = 0) -> dict:
         raise UserError(f"{mpath}: not valid JSON ({exc})") from None
     y0, y1 = manifest.get("rows", [0, None])
     x0, x1 = manifest.get("cols", [0, None])
+    axes = axes or manifest.get("h5_axes")  # an HDF5 truth read as the HDF5 input was
     is_grid = "grid" in manifest
     by_order = False  # output view k against truth view k (below)
     if is_grid:
         from .io import grid_shape, read_grid
 
         # numbered files do not say their grid: the output's manifest does
-        shape = grid_shape(truth_dir) or tuple(manifest["grid"]["full_shape"])
-        grid_truth = read_grid(truth_dir, grid=shape, load=False)
+        shape = grid_shape(truth_dir, axes=axes) or tuple(manifest["grid"]["full_shape"])
+        grid_truth = read_grid(truth_dir, grid=shape, load=False, axes=axes)
         ey, ex = manifest.get("every", [1, 1])
     else:
-        truth = read_folder(truth_dir, load=False)
+        truth = read_folder(truth_dir, load=False, axes=axes)
         every = int(manifest.get("every", 1))
         # inputs given as their own folder (no --every): a truth folder with one view per output
         # view is the dense row itself, matched in order
         by_order = every == 1 and len(truth.files) == len(manifest["views"])
 
-    def truth_file(position) -> Path | None:
+    def truth_file(position) -> ViewSource | None:
         """The ground-truth view at an output position (input-view units), if there is one."""
         if is_grid:
             iy, ix = position[0] * ey, position[1] * ex
@@ -757,7 +780,7 @@ def _psnr_map(path: Path, manifest: dict, views: list[dict]) -> None:
 
 
 def cmd_evaluate(args) -> int:
-    report = evaluate_folder(Path(args.output), Path(args.truth), args.border)
+    report = evaluate_folder(Path(args.output), Path(args.truth), args.border, args.h5_axes)
     if args.json:
         print(json.dumps(report))
         return 0

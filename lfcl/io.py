@@ -24,8 +24,14 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Union
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .hdf5 import H5View
+
+ViewSource = Union[Path, "H5View"]  # an image file, or a view of an HDF5 light field
 
 __all__ = [
     "InputError",
@@ -89,9 +95,13 @@ def _write_pfm(path: Path, pixels: np.ndarray) -> None:
         f.write(np.ascontiguousarray(pixels[::-1], dtype="<f4").tobytes())
 
 
-def read_image(path: str | os.PathLike) -> np.ndarray:
+def read_image(path: str | os.PathLike | H5View) -> np.ndarray:
     """Read an image in its own pixel type: (H, W, C) uint8, uint16, float16 or float32
-    (PFM: :func:`read_pfm`, top row first)."""
+    (PFM: :func:`read_pfm`, top row first; a view of an HDF5 light field: :mod:`lfcl.hdf5`)."""
+    from .hdf5 import H5View, read_view
+
+    if isinstance(path, H5View):
+        return read_view(path)
     if Path(path).suffix.lower() == ".pfm":
         return read_pfm(path)
     oiio = _oiio()
@@ -165,7 +175,7 @@ class ViewFolder:
     """A row of views read from a folder, in view order."""
 
     path: Path
-    files: list[Path]
+    files: list[ViewSource]
     scheme: str  # "hci", "stanford" or "numbered"
     indices: list[int]
     views: np.ndarray | None = None  # (n, H, W, C) in the files' dtype
@@ -174,10 +184,11 @@ class ViewFolder:
     prefix: str = ""
     suffix: str = ""
     digits: int = 4
+    output_extension: str = ""  # where the outputs' format differs from the inputs' (HDF5 in, images out)
 
     @property
     def extension(self) -> str:
-        return self.files[0].suffix
+        return self.output_extension or self.files[0].suffix
 
     def loaded(self) -> np.ndarray:
         """The views, read by ``read_folder(..., load=True)``."""
@@ -209,8 +220,14 @@ def _classify(files: Sequence[Path]):
     return "sorted", list(range(len(files))), None
 
 
-def read_folder(path: str | os.PathLike, *, every: int = 1, load: bool = True) -> ViewFolder:
-    """Read the views of a folder in view order; ``every`` keeps every k-th view."""
+def read_folder(path: str | os.PathLike, *, every: int = 1, load: bool = True, axes: str | None = None) -> ViewFolder:
+    """Read the views of a folder in view order; ``every`` keeps every k-th view.  An HDF5
+    light field (``FILE.h5``, ``FILE.h5::DATASET``; ``axes``: :mod:`lfcl.hdf5`) holding a row
+    of views is read the same way."""
+    from .hdf5 import is_hdf5
+
+    if is_hdf5(path):
+        return _read_h5_row(path, every, load, axes)
     folder = Path(path)
     if not folder.exists():
         raise InputError(f"{folder}: no such folder")
@@ -254,7 +271,29 @@ def read_folder(path: str | os.PathLike, *, every: int = 1, load: bool = True) -
     return result
 
 
-def _load_views(files: Sequence[Path]) -> np.ndarray:
+def _read_h5_row(path, every: int, load: bool, axes: str | None) -> ViewFolder:
+    from .hdf5 import open_light_field
+
+    lf = open_light_field(path, axes)
+    rows, cols = lf.grid
+    if rows > 1:
+        raise InputError(f"{path}: a {rows} x {cols} grid of views, not a row; reconstruct it as a grid "
+                         f"(or give --h5-axes with one view axis u)")
+    every = int(every)
+    if every < 1:
+        raise InputError(f"--every must be >= 1, got {every}")
+    picked = list(range(cols))[::every]
+    if len(picked) < 2:
+        raise InputError(f"{path}: {len(picked)} view(s) after --every {every}; need at least 2 views in a row")
+    result = ViewFolder(lf.path, [lf.view(0, j) for j in picked], "numbered", [j + 1 for j in picked],
+                        prefix=f"{lf.path.stem}_", digits=max(4, len(str(cols))),
+                        output_extension=lf.output_extension)
+    if load:
+        result.views = _load_views(result.files)
+    return result
+
+
+def _load_views(files: Sequence[ViewSource]) -> np.ndarray:
     images: list[np.ndarray] = []
     for f in files:
         img = read_image(f)
@@ -322,7 +361,7 @@ class GridFolder:
     """A grid of views read from a folder: files[row][col], row-major, top row first."""
 
     path: Path
-    files: list[list[Path]]
+    files: list[list[ViewSource]]
     scheme: str  # "hci", "stanford" or "numbered"
     full_shape: tuple[int, int]  # the folder's whole grid, before ``every``
     every: tuple[int, int]
@@ -332,6 +371,7 @@ class GridFolder:
     suffix: str = ""
     digits: int = 3
     base_index: int = 0
+    output_extension: str = ""  # where the outputs' format differs from the inputs' (HDF5 in, images out)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -339,7 +379,7 @@ class GridFolder:
 
     @property
     def extension(self) -> str:
-        return self.files[0][0].suffix
+        return self.output_extension or self.files[0][0].suffix
 
     def loaded(self) -> np.ndarray:
         if self.views is None:
@@ -356,10 +396,17 @@ def _hci_grid_shape(folder: Path) -> tuple[int, int] | None:
     return _hci_config(folder, "extrinsics", ("num_cams_y", "num_cams_x"), int)
 
 
-def grid_shape(path: str | os.PathLike, grid: tuple[int, int] | None = None) -> tuple[int, int] | None:
+def grid_shape(path: str | os.PathLike, grid: tuple[int, int] | None = None,
+               axes: str | None = None) -> tuple[int, int] | None:
     """(rows, cols) if the folder holds a whole grid of views (HCI with ``parameters.cfg``
     giving num_cams_y x num_cams_x files, Stanford names from several grid rows, or any
-    numbered files with ``grid`` given), else None (a row of views)."""
+    numbered files with ``grid`` given; an HDF5 light field with two view axes), else None
+    (a row of views)."""
+    from .hdf5 import is_hdf5, open_light_field
+
+    if is_hdf5(path):
+        shape = open_light_field(path, axes).grid
+        return shape if shape[0] > 1 else None
     folder = Path(path)
     if not folder.is_dir():
         return None
@@ -381,10 +428,15 @@ def grid_shape(path: str | os.PathLike, grid: tuple[int, int] | None = None) -> 
 
 
 def read_grid(path: str | os.PathLike, *, every: tuple[int, int] = (1, 1), grid: tuple[int, int] | None = None,
-              load: bool = True) -> GridFolder:
+              load: bool = True, axes: str | None = None) -> GridFolder:
     """Read a grid of views: HCI ``input_CamNNN`` (NNN = cols * row + col), Stanford
-    ``out_YY_XX_...``, or numbered files (row-major) with ``grid=(rows, cols)``; ``every``
-    keeps every k-th view along each direction (vertical, horizontal)."""
+    ``out_YY_XX_...``, numbered files (row-major) with ``grid=(rows, cols)``, or an HDF5 light
+    field (:mod:`lfcl.hdf5`, ``axes``); ``every`` keeps every k-th view along each direction
+    (vertical, horizontal)."""
+    from .hdf5 import is_hdf5
+
+    if is_hdf5(path):
+        return _read_h5_grid(path, every, load, axes)
     folder = Path(path)
     if not folder.is_dir():
         raise InputError(f"{folder}: no such folder")
@@ -431,6 +483,23 @@ def read_grid(path: str | os.PathLike, *, every: tuple[int, int] = (1, 1), grid:
         result.stanford_coords = coords[::ey, ::ex]
     if min(result.shape) < 1:
         raise InputError(f"{folder}: no views left after --every {ey}x{ex}")
+    if load:
+        flat_views = _load_views([f for row in result.files for f in row])
+        result.views = flat_views.reshape(result.shape + flat_views.shape[1:])
+    return result
+
+
+def _read_h5_grid(path, every: tuple[int, int], load: bool, axes: str | None) -> GridFolder:
+    from .hdf5 import open_light_field
+
+    lf = open_light_field(path, axes)
+    rows, cols = lf.grid
+    ey, ex = (int(every[0]), int(every[1]))
+    if ey < 1 or ex < 1:
+        raise InputError(f"--every must be >= 1 both ways, got {ey}x{ex}")
+    files: list[list[ViewSource]] = [[lf.view(i, j) for j in range(cols)[::ex]] for i in range(rows)[::ey]]
+    result = GridFolder(lf.path, files, "numbered", (rows, cols), (ey, ex), prefix=f"{lf.path.stem}_",
+                        digits=max(3, len(str(rows * cols))), output_extension=lf.output_extension)
     if load:
         flat_views = _load_views([f for row in result.files for f in row])
         result.views = flat_views.reshape(result.shape + flat_views.shape[1:])

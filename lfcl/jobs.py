@@ -34,6 +34,7 @@ from .api import (
     solver_options,
 )
 from .epi import EPIPlan
+from .io import ViewSource
 from .options import Options
 from .pipeline import RowPass, from_float, run_blocks, to_float
 from .solvers import make_solver
@@ -78,7 +79,7 @@ class RowJob:
     details: dict = field(default_factory=dict)
 
 
-def run_row(files: Sequence[Path], out_dir: Path, names: Sequence[str], rate: int, *, disparity=None,
+def run_row(files: Sequence[ViewSource], out_dir: Path, names: Sequence[str], rate: int, *, disparity=None,
             disparity_source: str = "given", backend: str | None = None, device: Any = None,
             memory: int | None = None, resume: bool = False, progress: bool = False, client=None,
             options: dict | None = None, key: dict | None = None, window: tuple[slice, slice] | None = None) -> RowJob:
@@ -234,9 +235,9 @@ class GridJob:
     memory_budget: int
 
 
-def run_grid(files: Sequence[Sequence[Path]], out_dir: Path, names: Sequence[Sequence[str]], rates: tuple[int, int],
-             *, disparity=None, disparity_v=None, backend: str | None = None, device: Any = None,
-             memory: int | None = None, resume: bool = False, progress: bool = False, client=None,
+def run_grid(files: Sequence[Sequence[ViewSource]], out_dir: Path, names: Sequence[Sequence[str]],
+             rates: tuple[int, int], *, disparity=None, disparity_v=None, backend: str | None = None,
+             device: Any = None, memory: int | None = None, resume: bool = False, progress: bool = False, client=None,
              options: dict | None = None, key: dict | None = None,
              window: tuple[slice, slice] | None = None) -> GridJob:
     """A grid of views, streamed: every captured row through the row pass into a work store,
@@ -290,7 +291,7 @@ def run_grid(files: Sequence[Sequence[Path]], out_dir: Path, names: Sequence[Seq
     return GridJob(row_jobs, col_jobs, rates, time.perf_counter() - start, peak_rss_bytes(), memory)
 
 
-def _copy_to_store(files: Sequence[Path], root: Path, window, resume: bool) -> WorkStore:
+def _copy_to_store(files: Sequence[ViewSource], root: Path, window, resume: bool) -> WorkStore:
     """The captured views of a row into a work store as they are (a grid with no horizontal rate)."""
     with BandReader(files, window) as reader:
         store = WorkStore(root, len(files), reader.height, reader.width, reader.channels, reader.dtype,
@@ -320,7 +321,7 @@ def _sample_maps(sample: np.ndarray, drange: tuple[float, float], settings: Opti
     return floats, norm, _maps(floats, _search(drange), settings, norm)
 
 
-def grid_sampler(files: Sequence[Sequence[Path]], window, rates: tuple[int, int], disparity, disparity_v,
+def grid_sampler(files: Sequence[Sequence[ViewSource]], window, rates: tuple[int, int], disparity, disparity_v,
                  settings: Options) -> tuple[str, bool]:
     """The render sampler and outer-view choice of a streamed grid, one for every pass (as
     :func:`lfcl.grid.grid_render` in memory): leave-one-out on the samples of every

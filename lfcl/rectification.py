@@ -32,9 +32,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
+
+from .io import ViewSource
 
 __all__ = ["LIMIT", "CUTOFF", "RectificationWarning", "PairOffset", "Rectification", "tile_offsets",
            "check_rectification", "check_files"]
@@ -250,14 +251,14 @@ def check_rectification(views: np.ndarray, *, across: str = "vertical", pairs: i
     return Rectification(found, across, limit)
 
 
-def _read_views(files: Sequence[Path], window) -> list[np.ndarray]:
+def _read_views(files: Sequence[ViewSource], window) -> list[np.ndarray]:
     from .stream import BandReader
 
     with BandReader(files, window) as reader:
         return [_gray(v) for v in reader.read(0, reader.height)]
 
 
-def check_files(files: Sequence[Path], window=None, *, across: str = "vertical", pairs: int = PAIRS,
+def check_files(files: Sequence[ViewSource], window=None, *, across: str = "vertical", pairs: int = PAIRS,
                 limit: float = LIMIT) -> Rectification:
     """:func:`check_rectification` on image files (a row of cameras in order; ``window``: the
     (rows, cols) slices to read), reading only the views of the pairs checked, two at a time."""

@@ -26,8 +26,12 @@ import shutil
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .io import ViewSource
 
 __all__ = [
     "BandReader", "StoreColumns", "RollingReader", "WorkStore", "sample_rows", "sample_columns", "band_rows",
@@ -100,32 +104,45 @@ def band_rows(budget: int, *, n_in: int, n_out: int, width: int, channels: int, 
 
 class BandReader:
     """Bands of image rows of a list of image files, each file read forward and kept open;
-    ``window=(rows, cols)`` (slices) reads only that part of the images."""
+    ``window=(rows, cols)`` (slices) reads only that part of the images.  An entry may be a
+    view of an HDF5 light field (:class:`lfcl.hdf5.H5View`): its rows are read from the
+    dataset's hyperslab."""
 
-    def __init__(self, files: Sequence[Path], window: tuple[slice, slice] | None = None):
+    def __init__(self, files: Sequence[ViewSource], window: tuple[slice, slice] | None = None):
         import OpenImageIO as oiio
 
+        from .hdf5 import H5View, _OpenFiles
+
         self.files = list(files)
-        self._inputs = []
+        self._inputs: list = []
+        self._h5 = _OpenFiles()
         self.spec = None
+        sizes = []
+        kinds = {oiio.UINT8: np.uint8, oiio.UINT16: np.uint16, oiio.HALF: np.float16}
         for f in self.files:
+            if isinstance(f, H5View):
+                dataset = self._h5.dataset(f)
+                size = dict(zip(f.axes, dataset.shape))
+                self._inputs.append(dataset)
+                dtype = np.dtype(dataset.dtype)
+                sizes.append((size["y"], size["x"], size.get("c", 1),
+                              dtype if dtype in (np.uint8, np.uint16, np.float16) else np.dtype(np.float32)))
+                continue
             inp = oiio.ImageInput.open(str(f))
             if inp is None:
                 self.close()
                 raise OSError(f"{f}: cannot read as an image ({oiio.geterror() or 'unknown error'})")
             self._inputs.append(inp)
-        spec = self._inputs[0].spec()
-        self.height, self.width, self.channels = spec.height, spec.width, spec.nchannels
-        base = spec.format.basetype
-        kinds = {oiio.UINT8: np.uint8, oiio.UINT16: np.uint16, oiio.HALF: np.float16}
-        self.dtype = np.dtype(kinds.get(base, np.float32))
+            spec = inp.spec()
+            sizes.append((spec.height, spec.width, spec.nchannels,
+                          np.dtype(kinds.get(spec.format.basetype, np.float32))))
+        self.height, self.width, self.channels, self.dtype = sizes[0]
         self._format = {np.dtype(np.uint8): "uint8", np.dtype(np.uint16): "uint16",
                         np.dtype(np.float16): "half"}.get(self.dtype, "float")
-        for f, inp in zip(self.files, self._inputs):
-            s = inp.spec()
-            if (s.height, s.width, s.nchannels) != (self.height, self.width, self.channels):
+        for f, (h, w, c, _) in zip(self.files, sizes):
+            if (h, w, c) != (self.height, self.width, self.channels):
                 self.close()
-                raise OSError(f"{f}: size {s.width}x{s.height} with {s.nchannels} channel(s) differs from "
+                raise OSError(f"{f}: size {w}x{h} with {c} channel(s) differs from "
                               f"{self.files[0].name} ({self.width}x{self.height}, {self.channels}); views must match")
         self.full_height, self.full_width = self.height, self.width
         rows, cols = window or (slice(0, self.height), slice(0, self.width))
@@ -136,21 +153,30 @@ class BandReader:
     def read(self, y0: int, y1: int) -> np.ndarray:
         """Rows y0:y1 (of the window) of every file: (n, y1 - y0, W, C) in the files' dtype
         (forward reads)."""
+        from .hdf5 import H5View
+
         out = np.empty((len(self.files), y1 - y0, self.width, self.channels), self.dtype)
         for k, (f, inp) in enumerate(zip(self.files, self._inputs)):
-            band = inp.read_scanlines(0, 0, y0 + self._oy, y1 + self._oy, 0, 0, self.channels, self._format)
-            if band is None:
-                raise OSError(f"{f}: failed to decode rows {y0}..{y1} ({inp.geterror()})")
-            band = np.asarray(band).reshape(y1 - y0, self.full_width, self.channels)[:, self._cols]
+            if isinstance(f, H5View):
+                band = f.read(inp, slice(y0 + self._oy, y1 + self._oy))[:, self._cols]
+            else:
+                band = inp.read_scanlines(0, 0, y0 + self._oy, y1 + self._oy, 0, 0, self.channels, self._format)
+                if band is None:
+                    raise OSError(f"{f}: failed to decode rows {y0}..{y1} ({inp.geterror()})")
+                band = np.asarray(band).reshape(y1 - y0, self.full_width, self.channels)[:, self._cols]
             if band.dtype.kind == "f" and not np.all(np.isfinite(band)):
                 raise OSError(f"{f}: NaN/Inf pixel(s) in rows {y0}..{y1}; fix or mask them before reconstruction")
             out[k] = band
         return out
 
     def close(self) -> None:
-        for inp in self._inputs:
-            inp.close()
+        from .hdf5 import H5View
+
+        for f, inp in zip(self.files, self._inputs):
+            if not isinstance(f, H5View):
+                inp.close()
         self._inputs = []
+        self._h5.close()
 
     def __enter__(self):
         return self
