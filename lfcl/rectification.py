@@ -111,13 +111,13 @@ def _gray(image: np.ndarray) -> np.ndarray:
     return a
 
 
-def _refine(spectrum: np.ndarray, n: int, start: int) -> float:
+def _refine(spectrum: np.ndarray, n: int, start: int, steps: tuple[float, ...] = (0.1, 0.01)) -> float:
     """The argmax over t within 1 px of ``start`` of the correlation's Fourier series
-    Re sum_u S(u) exp(2 pi i u t / n) (S collapsed onto one axis), to 1/100 px: 1/10 px steps,
-    then 1/100 px steps about the best."""
+    Re sum_u S(u) exp(2 pi i u t / n) (S collapsed onto one axis), to the last of ``steps``:
+    1/10 px steps, then 1/100 px steps about the best."""
     u = np.fft.fftfreq(n) * n
     best = float(start)
-    for step in (0.1, 0.01):
+    for step in steps:
         t = best + step * np.arange(-10, 11)
         values = np.real(np.exp(2j * np.pi * np.outer(t, u) / n) @ spectrum)
         best = float(t[int(np.argmax(values))])
@@ -145,10 +145,15 @@ def _sampled(image: np.ndarray, y0: int, x0: int, ty: int, tx: int, dy: float, d
     return np.einsum("ynk,k->yn", rows[:, ix - ix[0, 0]], wx)
 
 
-def _correlate(p: np.ndarray, q: np.ndarray, window: np.ndarray, lowpass: np.ndarray):
-    """(dy, dx, peak, contrast_y, contrast_x) of q against p by phase correlation; None for a flat tile."""
-    ty, tx = p.shape
-    cross = np.conj(np.fft.fft2((p - p.mean()) * window)) * np.fft.fft2((q - q.mean()) * window)
+def _spectrum(tile: np.ndarray, window: np.ndarray) -> np.ndarray:
+    return np.fft.fft2((tile - tile.mean()) * window)
+
+
+def _correlate(p_spectrum: np.ndarray, q: np.ndarray, window: np.ndarray, lowpass: np.ndarray):
+    """(dy, dx, peak, contrast_y, contrast_x) of tile q against the tile whose :func:`_spectrum`
+    is ``p_spectrum``, by phase correlation; None for a flat tile."""
+    ty, tx = q.shape
+    cross = np.conj(p_spectrum) * _spectrum(q, window)
     magnitude = np.abs(cross)
     if not magnitude.max() > 0:
         return None
@@ -163,7 +168,7 @@ def _correlate(p: np.ndarray, q: np.ndarray, window: np.ndarray, lowpass: np.nda
     iy = (iy + ty // 2) % ty - ty // 2
     ix = (ix + tx // 2) % tx - tx // 2
     dy = _refine(cross @ np.exp(2j * np.pi * np.fft.fftfreq(tx) * ix), ty, iy)
-    dx = _refine(np.exp(2j * np.pi * np.fft.fftfreq(ty) * dy) @ cross, tx, ix)
+    dx = _refine(np.exp(2j * np.pi * np.fft.fftfreq(ty) * dy) @ cross, tx, ix, (0.1,))  # only to align the next pass
     return dy, dx, peak, contrast_y, contrast_x
 
 
@@ -183,9 +188,10 @@ def tile_offsets(a: np.ndarray, b: np.ndarray, *, tile: tuple[int, int] = (TILE,
     lowpass = np.exp(-(fy**2 + fx**2) / cutoff**2)
     lowpass /= lowpass.mean()  # identical tiles then peak at 1
     rows = []
+
     for y in np.unique(np.linspace(0, h - ty, grid[0]).round().astype(int)):
         for x in np.unique(np.linspace(0, w - tx, grid[1]).round().astype(int)):
-            p = a[y : y + ty, x : x + tx]
+            p = _spectrum(a[y : y + ty, x : x + tx], window)
             found = _correlate(p, b[y : y + ty, x : x + tx], window, lowpass)
             if found is None:
                 continue
@@ -195,6 +201,8 @@ def tile_offsets(a: np.ndarray, b: np.ndarray, *, tile: tuple[int, int] = (TILE,
                 if residual is None:
                     break
                 dy, dx = dy + residual[0], dx + residual[1]
+                if abs(residual[0]) < 0.01:  # aligned: a further pass adds nothing
+                    break
             rows.append((y + ty / 2, x + tx / 2, dy, dx, peak, contrast_y, contrast_x))
     return np.array(rows, dtype=np.float64).reshape(-1, 7)
 

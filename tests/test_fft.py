@@ -145,6 +145,12 @@ def test_fewest_passes_with_generated_radices():
     assert int(np.prod(factorize(2 * 3 * 5 * 64, max_radix=64))) == 1920
 
 
+# float64 on the shapes with the largest generated radices (64, 48, 45, 32, 30, 27, 25): the
+# other shapes' float64 kernels differ from their float32 ones only in type, and each costs a
+# cold build of 10-14 s in CI
+FLOAT64_COMPOSITES = {((192, 675), 32), ((48, 1350), 64), ((64, 640), 64)}
+
+
 @pytest.mark.parametrize("shape,max_radix", [((256, 96), 16), ((192, 675), 32), ((48, 1350), 64), ((64, 640), 64),
                                              ((30, 45), 64), ((81, 100), 16)],
                          ids=lambda v: "x".join(map(str, v)) if isinstance(v, tuple) else str(v))
@@ -155,6 +161,9 @@ def test_generated_composite_butterflies_match_numpy(cl_queue, dtype, shape, max
 
     from lfcl.butterflies import GENERATED_RADICES
     from lfcl.fft import pair_plan
+
+    if dtype == np.float64 and (shape, max_radix) not in FLOAT64_COMPOSITES:
+        pytest.skip("float64 runs the shapes with the largest radices (FLOAT64_COMPOSITES)")
 
     h, w = shape
     ctx = cl_queue.context
