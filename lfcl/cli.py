@@ -240,12 +240,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--scheduler", help="solve bands on a running Dask cluster, e.g. tcp://HOST:8786")
     _add_solver_options(r)
 
-    k = sub.add_parser("check", help="measure whether a row or grid of views is rectified (exit status 1 if not)")
+    k = sub.add_parser("check", help="measure whether a row or grid of views is rectified (exit status 1 if not), "
+                                     "its disparity range and, with --rate, the frame that range needs")
     k.add_argument("input", help="folder of views or HDF5 light field, as for 'reconstruct'")
     k.add_argument("--h5-axes", help=H5_AXES_HELP)
     k.add_argument("--every", type=_every, default=(1, 1), help="check every K-th view (KVxKH for a grid)")
     k.add_argument("--grid", type=_grid, help="numbered files form a ROWSxCOLS grid, row-major, top row first")
     k.add_argument("--pairs", type=_positive_int, default=4, help="neighbouring pairs to check along each line")
+    k.add_argument("--rate", type=_positive_int, help="also the frame 'reconstruct --rate R' would use")
     k.add_argument("--json", action="store_true", help="print what was found as one JSON object")
 
     e = sub.add_parser("evaluate", help="PSNR/SSIM/MAE of a reconstruction against ground-truth views")
@@ -526,8 +528,20 @@ def _check_row(files, across: str = "vertical") -> dict:
     return found.describe()
 
 
+def _line_range(files, across: str) -> tuple[tuple[float, float], int, int]:
+    """The estimated disparity range of one line of views (px between neighbours, as
+    'reconstruct' estimates it), the views' count and their width along the line."""
+    from .disparity import estimate_disparity
+    from .stream import BandReader, sample_columns, sample_rows
+
+    sample = (sample_rows if across == "vertical" else sample_columns)(BandReader(files))
+    return estimate_disparity(sample), len(files), sample.shape[2]
+
+
 def cmd_check(args) -> int:
-    from .io import grid_shape, read_folder, read_grid
+    """Rectification, the disparity range and (with --rate) the frame it needs, per line of views."""
+    from .epi import DisparityRangeError, plan_epis
+    from .io import grid_shape, hci_disparity_range, read_folder, read_grid
     from .rectification import check_files
 
     path = Path(args.input)
@@ -536,27 +550,51 @@ def cmd_check(args) -> int:
         r, c = folder.shape
         lines = []
         if c > 1:
-            lines.append(("central row", folder.files[r // 2], "vertical"))
+            lines.append(("central row", folder.files[r // 2], "vertical", args.every[1]))
         if r > 1:
-            lines.append(("central column", [folder.files[i][c // 2] for i in range(r)], "horizontal"))
+            lines.append(("central column", [folder.files[i][c // 2] for i in range(r)], "horizontal", args.every[0]))
     else:
         if args.every[0] != args.every[1]:
             raise UserError(f"{path}: a row of views takes one --every (KVxKH is for grids)")
-        lines = [("row", read_folder(path, every=args.every[1], load=False, axes=args.h5_axes).files, "vertical")]
+        row = read_folder(path, every=args.every[1], load=False, axes=args.h5_axes)
+        lines = [("row", row.files, "vertical", args.every[1])]
+    cfg = hci_disparity_range(path) if path.is_dir() else None
     report, ok = {}, True
-    for label, files, across in lines:
+    for label, files, across, every in lines:
         found = check_files(files, across=across, pairs=args.pairs)
-        report[label] = found.describe()
+        drange, n, width = _line_range(files, across)
+        entry: dict = {"rectification": found.describe(),
+                       "disparity": {"estimated": list(drange), "unit": "px between neighbouring views of the line"}}
+        if cfg is not None:
+            entry["disparity"]["parameters_cfg"] = [cfg[0] * every, cfg[1] * every]
+        if args.rate:
+            try:
+                plan = plan_epis(n, width, args.rate, drange[0], drange[1], shear="lanczos6")
+                entry["frame"] = {"rate": args.rate, "scales": plan.scales, "dense_step": plan.dense_step,
+                                  "epi_size": [plan.epi_height, plan.epi_width]}
+            except DisparityRangeError as exc:
+                entry["frame"] = {"rate": args.rate, "error": str(exc)}
+        report[label] = entry
         ok = ok and found.rectified is not False
         if not args.json:
             names = [f.name for f in files]
             verdict = {True: "rectified", False: "NOT rectified", None: "not measured (no textured tiles)"}
-            print(f"{label}: {verdict[found.rectified]} (limit {found.limit:g} px {across}ly at the corners)")
+            print(f"{label} ({n} views): {verdict[found.rectified]} (limit {found.limit:g} px {across}ly at the "
+                  "corners)")
             for p in found.pairs:
                 print(f"  {names[p.first]} -> {names[p.second]}: up to {p.edge:.2f} px, median {p.median:+.2f} px "
                       f"({p.tiles} tiles)")
             if found.rectified is False:
                 print(f"  {found.message(names)}")
+            given = f"; parameters.cfg: {cfg[0] * every:+.2f} .. {cfg[1] * every:+.2f}" if cfg is not None else ""
+            print(f"  disparity: {drange[0]:+.2f} .. {drange[1]:+.2f} px between neighbouring views (estimated as "
+                  f"'reconstruct' does{given})")
+            frame = entry.get("frame")
+            if frame and "error" in frame:
+                print(f"  at --rate {args.rate}: {frame['error']}")
+            elif frame:
+                print(f"  at --rate {args.rate}: frame J={frame['scales']}, {frame['dense_step']} dense rows per gap, "
+                      f"EPI {frame['epi_size'][0]}x{frame['epi_size'][1]}")
     if args.json:
         print(json.dumps(report))
     return 0 if ok else 1

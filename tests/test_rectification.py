@@ -118,10 +118,13 @@ def shifted_folder(tmp_path):
 def test_the_check_command_names_the_views_and_fails_where_they_are_not_rectified(shifted_folder, tmp_path, capsys):
     assert main(["check", str(shifted_folder)]) == 1
     out = capsys.readouterr().out
-    assert "row: NOT rectified" in out and ("0003.png and 0004.png are up to 0.9" in out or
+    assert "row (5 views): NOT rectified" in out and ("0003.png and 0004.png are up to 0.9" in out or
                                             "0004.png and 0005.png are up to 0.9" in out)
     assert main(["check", str(shifted_folder), "--every", "2", "--json"]) == 0  # 0001, 0003, 0005: not 0004
-    assert json.loads(capsys.readouterr().out)["row"]["rectified"] is True
+    report = json.loads(capsys.readouterr().out)["row"]
+    assert report["rectification"]["rectified"] is True
+    lo, hi = report["disparity"]["estimated"]  # the layer moves 1.5 px per view toward smaller x: 3 px two apart
+    assert lo <= 3.0 <= hi and hi - lo < 2
     found = check_files(sorted(shifted_folder.iterdir()))
     assert found.rectified is False
 
