@@ -48,6 +48,7 @@ PAIRS = 4  # neighbouring pairs checked, spread along the line of cameras
 MIN_PEAK = 0.2  # a tile's correlation peak (1 for identical tiles) below this is not used
 MIN_CONTRAST = 0.5  # nor one whose peak drops by less than this fraction 3 px away across the line
 MIN_SIDE = 16  # px: a view smaller than this either way is not checked
+MOVING = 1.5  # px: a median offset this large is the views moving across the line (rotated views), not a rig's error
 
 
 class RectificationWarning(UserWarning):
@@ -99,6 +100,12 @@ class Rectification:
             return "the rectification check found no textured tiles to measure"
         a, b = (names[worst.first], names[worst.second]) if names else (f"view {worst.first}", f"view {worst.second}")
         lines = "rows" if self.across == "vertical" else "columns"
+        if abs(worst.median) >= MOVING:  # the whole view moves across the line: not a rig that is slightly off
+            along = "a column of cameras, or views rotated by 90 degrees (e.g. an EXIF orientation)"
+            return (f"{a} and {b}: the content moves {worst.median:+.2f} px {self.across}ly between them (median "
+                    f"over {worst.tiles} tiles), where rectified views do not move {self.across}ly at all: "
+                    f"{along if self.across == 'vertical' else 'a row of cameras, or views rotated by 90 degrees'}? "
+                    "Give the views in the orientation of the line of cameras, or rectify them first")
         return (f"{a} and {b} are up to {worst.edge:.2f} px apart {self.across}ly at the image corners (median "
                 f"{worst.median:+.2f} px over {worst.tiles} tiles; the limit is {self.limit:g} px): they are not "
                 f"rectified, every EPI mixes image {lines} and the result loses detail; rectify the views first")

@@ -66,7 +66,10 @@ def test_a_rotation_shows_at_the_corners_not_in_the_median():
 
 
 def test_a_column_of_cameras_is_measured_across_x():
-    column = np.swapaxes(_row(moved=3, dy=0.8), 1, 2)  # each image transposed: cameras one above another
+    column = np.swapaxes(_row(moved=3, dy=0.8, disparity=2.0), 1, 2)  # transposed: cameras one above another
+    rotated = check_rectification(column)  # read as a row: its content moves 2 px vertically from view to view
+    assert rotated.rectified is False and rotated.worst.median == pytest.approx(-2.0, abs=0.1)
+    assert "rotated by 90 degrees" in rotated.message()
     found = check_rectification(column, across="horizontal")
     assert found.rectified is False and found.worst.edge == pytest.approx(0.8, abs=0.05)
     with pytest.raises(ValueError, match="across"):
