@@ -112,3 +112,40 @@ def test_tower_4d_from_hdf5_streams_to_the_bytes_of_its_png_folder(shared, tmp_p
     assert main(["reconstruct", str(tmp_path / "tower.h5"), "-o", str(tmp_path / "h5"), *common]) == 0
     (_, a), (_, b) = _images(tmp_path / "png"), _images(tmp_path / "h5")
     assert len(a) == len(b) == 25 and all(np.array_equal(x, y) for x, y in zip(a, b))
+
+
+def test_an_hdf5_row_killed_with_sigkill_resumes_to_the_uninterrupted_bytes(tmp_path):
+    """Bands read from the dataset's hyperslabs resume like a folder's (kill -9, then --resume)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from lfcl.stream import WORK_DIR
+
+    scene = make_scene(height=48, width=96, disparities=(0.0, 1.0, 2.0), seed=9)
+    with h5py.File(tmp_path / "row.h5", "w") as f:
+        f.create_dataset("LF", data=np.rint(np.stack(scene.views(np.arange(5))) * 255).astype(np.uint8))
+    args = ["--rate", "2", "--disparity", "0", "2", "--quality", "fast", "--band-rows", "6", "--quiet"]
+    assert main(["reconstruct", str(tmp_path / "row.h5"), "-o", str(tmp_path / "ref"), *args]) == 0
+    out = tmp_path / "out"
+    state = out / WORK_DIR / "state.json"
+    run = "import sys; from lfcl.cli import main; sys.exit(main(sys.argv[1:]))"
+    proc = subprocess.Popen([sys.executable, "-c", run, "reconstruct", str(tmp_path / "row.h5"), "-o", str(out), *args],
+                            cwd=Path(__file__).resolve().parents[1], stderr=subprocess.PIPE)
+    deadline = time.time() + 180
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            if 1 <= len(json.loads(state.read_text())["done"]) < 8:
+                break
+        except (OSError, ValueError):
+            pass
+        time.sleep(0.02)
+    assert proc.poll() is None, "the run ended before it could be killed"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert main(["reconstruct", str(tmp_path / "row.h5"), "-o", str(out), "--resume", *args]) == 0
+    assert json.loads((out / "manifest.json").read_text())["memory"]["bands_resumed"] >= 1
+    (_, a), (_, b) = _images(tmp_path / "ref"), _images(out)
+    assert len(a) == 9 and all(np.array_equal(x, y) for x, y in zip(a, b))
