@@ -35,8 +35,9 @@ from tradeoff import DATA  # noqa: E402
 
 import lfcl  # noqa: E402
 from lfcl.disparity import estimate_disparity  # noqa: E402
+from lfcl.epi import _cubic_weights  # noqa: E402
 from lfcl.io import read_folder, read_grid, read_image  # noqa: E402
-from lfcl.rectification import _gray, _keys, _sampled, check_files, check_rectification  # noqa: E402
+from lfcl.rectification import _gray, _sampled, check_files, check_rectification  # noqa: E402
 
 ROWS = ("hci_backgammon_row4", "hci_tower_row4", "lytro_2067_row05", "stanford_amethyst_row00")
 SHIFTS = (0.1, 0.25, 0.5, 1.0, 2.0)
@@ -75,11 +76,11 @@ def _rotated(image: np.ndarray, degrees: float) -> np.ndarray:
     sy = cy + (x - cx) * np.sin(t) + (y - cy) * np.cos(t)
     sx = cx + (x - cx) * np.cos(t) - (y - cy) * np.sin(t)
     y0, x0 = np.floor(sy).astype(int), np.floor(sx).astype(int)
+    wy, wx = _cubic_weights(sy - y0), _cubic_weights(sx - x0)  # taps -1 .. 2 from the floor
     out = np.zeros_like(image)
     for j in range(-1, 3):
         for i in range(-1, 3):
-            weight = _keys(sy - (y0 + j)) * _keys(sx - (x0 + i))
-            out += weight * image[np.clip(y0 + j, 0, h - 1), np.clip(x0 + i, 0, w - 1)]
+            out += wy[j + 1] * wx[i + 1] * image[np.clip(y0 + j, 0, h - 1), np.clip(x0 + i, 0, w - 1)]
     return out
 
 

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .epi import _cubic_weights
 from .io import ViewSource
 
 __all__ = ["LIMIT", "CUTOFF", "RectificationWarning", "PairOffset", "Rectification", "tile_offsets",
@@ -131,19 +132,12 @@ def _refine(spectrum: np.ndarray, n: int, start: int, steps: tuple[float, ...] =
     return best
 
 
-def _keys(t: np.ndarray) -> np.ndarray:
-    """Keys' cubic kernel (a = -1/2) at offsets t."""
-    t = np.abs(t)
-    return np.where(t < 1, 1.5 * t**3 - 2.5 * t**2 + 1, np.where(t < 2, -0.5 * t**3 + 2.5 * t**2 - 4 * t + 2, 0.0))
-
-
 def _sampled(image: np.ndarray, y0: int, x0: int, ty: int, tx: int, dy: float, dx: float) -> np.ndarray:
     """The ty x tx tile of ``image`` at (y0 + dy, x0 + dx), Keys-cubic interpolated, edges clamped."""
     def taps(start: int, n: int, shift: float, size: int) -> tuple[np.ndarray, np.ndarray]:
         base = int(np.floor(shift))
-        offsets = np.arange(-1, 3)
-        index = np.clip(start + base + np.arange(n)[:, None] + offsets[None], 0, size - 1)
-        return index, _keys(offsets - (shift - base))
+        index = np.clip(start + base + np.arange(n)[:, None] + np.arange(-1, 3)[None], 0, size - 1)
+        return index, np.array(_cubic_weights(np.float64(shift - base)))  # taps -1 .. 2 from the floor
 
     iy, wy = taps(y0, ty, dy, image.shape[0])
     ix, wx = taps(x0, tx, dx, image.shape[1])
