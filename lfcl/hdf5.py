@@ -92,7 +92,8 @@ class H5View:
         if "c" not in kept:
             block, kept = block[..., None], kept + ["c"]
         block = np.transpose(block, [kept.index(a) for a in "yxc"])
-        return block if block.dtype in _KINDS else block.astype(np.float32)
+        native = block.dtype.newbyteorder("=")  # a big-endian dataset's pixels in this machine's order
+        return block.astype(native) if native in _KINDS else block.astype(np.float32)
 
 
 @dataclass
@@ -176,7 +177,7 @@ def open_light_field(path: str | os.PathLike, axes: str | None = None) -> LightF
         if name not in handle or not isinstance(handle[name], h5py.Dataset):
             raise InputError(f"{file}: no dataset {name!r}; name one that holds the views as {file}::NAME")
         dataset = handle[name]
-        shape, dtype = tuple(int(s) for s in dataset.shape), np.dtype(dataset.dtype)
+        shape, dtype = tuple(int(s) for s in dataset.shape), np.dtype(dataset.dtype).newbyteorder("=")
     where = f"{file}::{name}"
     if dtype.kind not in "uf" or (dtype.kind == "u" and dtype.itemsize > 2):
         raise InputError(f"{where}: pixel type {dtype} is not an image's (uint8, uint16 or float)")

@@ -44,7 +44,7 @@ __all__ = ["LIMIT", "CUTOFF", "RectificationWarning", "PairOffset", "Rectificati
 LIMIT = 0.5  # px: an offset at the image's corners above which lfcl warns (see above)
 CUTOFF = 0.15  # cycles/px: the Gaussian low-pass on the whitened cross-power spectrum
 TILE = 128  # px: square tiles (longer ones along the line held two depths more often, which biased them)
-GRID = (4, 8)  # tiles across x along: a sample of the image, not all of it
+GRID = (4, 8)  # rows x columns of tiles: a sample of the image, not all of it
 PAIRS = 4  # neighbouring pairs checked, spread along the line of cameras
 MIN_PEAK = 0.2  # a tile's correlation peak (1 for identical tiles) below this is not used
 MIN_CONTRAST = 0.5  # nor one whose peak drops by less than this fraction 3 px away across the line
@@ -137,7 +137,7 @@ def _sampled(image: np.ndarray, y0: int, x0: int, ty: int, tx: int, dy: float, d
     def taps(start: int, n: int, shift: float, size: int) -> tuple[np.ndarray, np.ndarray]:
         base = int(np.floor(shift))
         index = np.clip(start + base + np.arange(n)[:, None] + np.arange(-1, 3)[None], 0, size - 1)
-        return index, np.array(_cubic_weights(np.float64(shift - base)))  # taps -1 .. 2 from the floor
+        return index, np.array(_cubic_weights(np.asarray(shift - base, dtype=np.float64)))  # taps -1 .. 2
 
     iy, wy = taps(y0, ty, dy, image.shape[0])
     ix, wx = taps(x0, tx, dx, image.shape[1])

@@ -124,7 +124,7 @@ class BandReader:
                 dataset = self._h5.dataset(f)
                 size = dict(zip(f.axes, dataset.shape))
                 self._inputs.append(dataset)
-                dtype = np.dtype(dataset.dtype)
+                dtype = np.dtype(dataset.dtype).newbyteorder("=")  # pixels come back in this machine's order
                 sizes.append((size["y"], size["x"], size.get("c", 1),
                               dtype if dtype in (np.uint8, np.uint16, np.float16) else np.dtype(np.float32)))
                 continue

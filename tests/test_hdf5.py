@@ -32,6 +32,7 @@ def row_sources(tmp_path_factory, row_views):
     with h5py.File(root / "row.h5", "w") as f:
         f.create_dataset("LF", data=row_views, chunks=(1, 4, 64, 3))
         f.create_dataset("meta/transposed", data=np.moveaxis(row_views, 0, -1))
+        f.create_dataset("big_endian_16", data=row_views.astype(">u2") * 257)  # 16 bits, stored big-endian
     return folder, root / "row.h5"
 
 
@@ -40,12 +41,15 @@ def _images(out):
     return manifest, [read_image(out / v["file"]) for v in manifest["views"]]
 
 
-def test_a_row_in_hdf5_gives_the_bytes_of_the_same_row_as_images(row_sources, tmp_path, capsys):
+def test_a_row_in_hdf5_gives_the_bytes_of_the_same_row_as_images(row_sources, row_views, tmp_path, capsys):
     folder, h5 = row_sources
     common = ["--rate", "2", "--backend", "numpy", "--disparity", "0", "2", "--quality", "fast", "--quiet"]
     assert main(["reconstruct", str(folder), "-o", str(tmp_path / "a"), *common]) == 0
     assert main(["reconstruct", str(h5), "-o", str(tmp_path / "b"), *common]) == 0
     assert main(["reconstruct", f"{h5}::meta/transposed", "-o", str(tmp_path / "c"), "--h5-axes", "yxcu", *common]) == 0
+    assert main(["reconstruct", f"{h5}::big_endian_16", "-o", str(tmp_path / "e"), *common]) == 0
+    (_, sixteen) = _images(tmp_path / "e")
+    assert sixteen[0].dtype == np.uint16 and np.array_equal(sixteen[0], row_views[0].astype(np.uint16) * 257)
     (_, a), (mb, b), (_, c) = _images(tmp_path / "a"), _images(tmp_path / "b"), _images(tmp_path / "c")
     assert len(a) == len(b) == len(c) == 9
     assert all(np.array_equal(x, y) and np.array_equal(x, z) for x, y, z in zip(a, b, c))
