@@ -144,7 +144,9 @@ def reconstruct_grid(views: Any, rate: RateArg, **options: Any) -> np.ndarray:
     views: (r, c, H, W) grey or (r, c, H, W, C), row-major, top row first; rate: both ways,
     or (vertical, horizontal).  Keywords: disparity / disparity_v ((dmin, dmax) in px between
     consecutive input columns / rows; estimated when None), order ("rows", "columns",
-    "mean"), and :func:`lfcl.reconstruct`'s options.  Returns ((r - 1) ry + 1, (c - 1) rx + 1,
+    "mean"), check_rectified (the central row's and column's offsets measured once, a
+    :class:`lfcl.rectification.RectificationWarning` where they are not rectified), and
+    :func:`lfcl.reconstruct`'s options.  Returns ((r - 1) ry + 1, (c - 1) rx + 1,
     H, W[, C]) in the input's dtype, the captured views unchanged.
     """
     return reconstruct_grid_with_info(views, rate, **options).views
