@@ -637,9 +637,9 @@ def cmd_reconstruct_grid(args) -> int:
             dh, sources[0] = (cfg[0] * ex, cfg[1] * ex), f"parameters.cfg x {ex}"
         if dv is None:
             dv, sources[1] = (cfg[0] * ey, cfg[1] * ey), f"parameters.cfg x {ey}"
-    if args.order != "rows":
-        raise UserError("the streamed grid runs rows first (--order rows); lfcl.reconstruct_grid offers the "
-                        "other orders in memory")
+    if args.order == "mean":
+        raise UserError("the streamed grid runs rows first or columns first (--order rows | columns); "
+                        "lfcl.reconstruct_grid offers the mean of both in memory")
     progress = not args.quiet and sys.stderr.isatty()
     rectification = {}
     if args.check_rectified:
@@ -660,7 +660,7 @@ def cmd_reconstruct_grid(args) -> int:
         job = run_grid(folder.files, out_dir, names, (ry, rx), disparity=dh, disparity_v=dv, backend=args.backend,
                        device=args.device, memory=memory, resume=args.resume, progress=progress, client=client,
                        options=dict(solver_settings(args), rows_per_block=args.band_rows), key=key,
-                       window=(rows, cols))
+                       window=(rows, cols), order=args.order)
     finally:
         if client is not None:
             client.close()
@@ -668,7 +668,7 @@ def cmd_reconstruct_grid(args) -> int:
     first_pass = passes[0]
     dh_used = job.rows[0].disparity if job.rows else (0.0, 0.0)
     dv_used = job.columns[0].disparity if job.columns else (0.0, 0.0)
-    print(f"lfcl: grid {r}x{c} -> {len(names)}x{len(names[0])} (rate {ry}x{rx}, rows first); horizontal "
+    print(f"lfcl: grid {r}x{c} -> {len(names)}x{len(names[0])} (rate {ry}x{rx}, {args.order} first); horizontal "
           f"{dh_used[0]:+.2f} .. {dh_used[1]:+.2f} px ({sources[0]}), vertical {dv_used[0]:+.2f} .. "
           f"{dv_used[1]:+.2f} px ({sources[1]}); {len(passes)} passes", file=sys.stderr)
     records = []
@@ -684,7 +684,7 @@ def cmd_reconstruct_grid(args) -> int:
         "input": str(in_dir.resolve()),
         "h5_axes": _h5_axes(folder),
         "grid": {"input_shape": [r, c], "output_shape": [len(names), len(names[0])],
-                 "full_shape": list(folder.full_shape), "order": "rows"},
+                 "full_shape": list(folder.full_shape), "order": args.order},
         "every": [ey, ex],
         "rows": [rows.start, rows.stop],
         "cols": [cols.start, cols.stop],

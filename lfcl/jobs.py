@@ -239,12 +239,13 @@ def run_grid(files: Sequence[Sequence[ViewSource]], out_dir: Path, names: Sequen
              rates: tuple[int, int], *, disparity=None, disparity_v=None, backend: str | None = None,
              device: Any = None, memory: int | None = None, resume: bool = False, progress: bool = False, client=None,
              options: dict | None = None, key: dict | None = None,
-             window: tuple[slice, slice] | None = None) -> GridJob:
+             window: tuple[slice, slice] | None = None, order: str = "rows") -> GridJob:
     """A grid of views, streamed: every captured row through the row pass into a work store,
     then every column of the dense rows (read from those stores as transposed bands) into a
-    second one, then the images (rows first: TPAMI 2018 Fig. 6a).  Memory is bounded as for a
-    row; each pass resumes on its own.  ``memory``: as for :func:`run_row`, one value for
-    every pass."""
+    second one, then the images (rows first: TPAMI 2018 Fig. 6a; ``order="columns"``: the
+    captured columns first, copied into stores and read transposed, then every dense row).
+    Memory is bounded as for a row; each pass resumes on its own.  ``memory``: as for
+    :func:`run_row`, one value for every pass."""
     from tqdm import tqdm
 
     start = time.perf_counter()
@@ -257,6 +258,12 @@ def run_grid(files: Sequence[Sequence[ViewSource]], out_dir: Path, names: Sequen
         guide = guide.with_render(interpolation, outer)
         options = dict(options or {}, guide_options=guide)
     work = out_dir / WORK_DIR
+    if order not in ("rows", "columns"):
+        raise ValueError(f"a streamed grid runs order 'rows' or 'columns', got {order!r}")
+    if order == "columns" and ry > 1 and rx > 1:  # with one rate of 1 the two orders are the same passes
+        return _columns_first(files, out_dir, names, rates, disparity, disparity_v, start,
+                              dict(backend=backend, device=device, memory=memory, resume=resume, progress=progress,
+                                   client=client, options=options), key, window)
     r = len(files)
     row_jobs, row_stores = [], []
     for i in range(r):
@@ -289,6 +296,45 @@ def run_grid(files: Sequence[Sequence[ViewSource]], out_dir: Path, names: Sequen
         s.remove()
     shutil.rmtree(work, ignore_errors=True)
     return GridJob(row_jobs, col_jobs, rates, time.perf_counter() - start, peak_rss_bytes(), memory)
+
+
+def _columns_first(files, out_dir: Path, names, rates: tuple[int, int], disparity, disparity_v, start: float,
+                   common: dict, key: dict | None, window) -> GridJob:
+    """:func:`run_grid` with the columns first: each captured column copied into a store,
+    through the column pass (read transposed), then every dense row from those results."""
+    from tqdm import tqdm
+
+    ry, rx = rates
+    work = out_dir / WORK_DIR
+    r, c = len(files), len(files[0])
+    captured = [_copy_to_store([files[i][j] for i in range(r)], work / f"captured_col_{j:03d}", window,
+                               common["resume"]) for j in range(c)]
+    col_jobs, col_stores = [], []
+    for j in range(c):
+        job, store = run_pass(lambda j=j: StoreColumns([(captured[j], i) for i in range(r)]), work / f"col_{j:03d}", ry,
+                              disparity=disparity_v, key=dict(key or {}, pass_=f"column {j}", order="columns"),
+                              label=f"column {j + 1}/{c}", **common)
+        col_jobs.append(job)
+        col_stores.append(store)
+    dense_rows = col_stores[0].views
+    row_jobs, row_stores = [], []
+    for i in range(dense_rows):  # a column pass's store holds transposed images: read transposed back
+        job, store = run_pass(lambda i=i: StoreColumns([(s, i) for s in col_stores]), work / f"row_{i:03d}", rx,
+                              disparity=disparity, key=dict(key or {}, pass_=f"row {i}", order="columns"),
+                              label=f"row {i + 1}/{dense_rows}", **common)
+        row_jobs.append(job)
+        row_stores.append(store)
+    total = sum(len(row) for row in names)
+    wbar = tqdm(total=total, unit="view", desc="writing", file=sys.stderr, disable=not common["progress"], leave=False)
+    try:
+        for i, store in enumerate(row_stores):
+            write_from_store(store, list(names[i]), out_dir, progress=wbar)
+    finally:
+        wbar.close()
+    for s in captured + col_stores + row_stores:
+        s.remove()
+    shutil.rmtree(work, ignore_errors=True)
+    return GridJob(row_jobs, col_jobs, rates, time.perf_counter() - start, peak_rss_bytes(), common["memory"])
 
 
 def _copy_to_store(files: Sequence[ViewSource], root: Path, window, resume: bool) -> WorkStore:

@@ -119,6 +119,31 @@ def test_a_grid_killed_in_its_column_pass_resumes_to_the_uninterrupted_result(gr
     assert not (out / WORK_DIR).exists()
 
 
+def test_a_streamed_grid_runs_columns_first_when_asked_and_resumes(grid_folder, tmp_path):
+    """--order columns: the captured columns first, then every dense row; unguided, it gives
+    the in-memory grid of the same order exactly (not the rows-first one), and resumes after kill -9."""
+    from lfcl.grid import reconstruct_grid
+    from lfcl.io import read_grid
+
+    args = GRID_ARGS + ["--order", "columns", "--guide", "none", "--iterations", "3"]
+    out = tmp_path / "cols"
+    assert main(["reconstruct", str(grid_folder), "-o", str(out)] + args) == 0
+    assert json.loads((out / "manifest.json").read_text())["grid"]["order"] == "columns"
+    streamed = read_grid(out, grid=(5, 5)).loaded().astype(np.float64)
+    inputs = read_grid(grid_folder, grid=(3, 3)).loaded()
+    kw = dict(disparity=(0, 2), disparity_v=(0, 2), guide="none", iterations=3, check_rectified=False)
+    columns, rows = (reconstruct_grid(inputs, 2, order=o, **kw).astype(np.float64) for o in ("columns", "rows"))
+    np.testing.assert_array_equal(streamed, columns)
+    assert np.abs(streamed - rows).mean() > 0.1
+    killed = tmp_path / "killed"
+    cmd = [sys.executable, "-c", "import sys; from lfcl.cli import main; sys.exit(main(sys.argv[1:]))",
+           "reconstruct", str(grid_folder), "-o", str(killed)] + args
+    _kill_9_when(cmd, lambda: bool(list((killed / WORK_DIR).glob("row_*/state.json"))))  # the row pass begun
+    assert main(["reconstruct", str(grid_folder), "-o", str(killed), "--resume"] + args) == 0
+    assert _images(killed) == _images(out) and not (killed / WORK_DIR).exists()
+    assert main(["reconstruct", str(grid_folder), "-o", str(tmp_path / "mean"), "--order", "mean"] + GRID_ARGS) == 2
+
+
 def test_the_streamed_run_honours_luma_only(reference, row_folder, tmp_path):
     out = tmp_path / "luma"
     assert main(["reconstruct", str(row_folder), "-o", str(out), "--luma-only"] + ARGS) == 0
