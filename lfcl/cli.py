@@ -224,7 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "for 'evaluate'")
     r.add_argument("--grid", type=_grid, help="numbered files form a ROWSxCOLS grid, row-major, top row first")
     r.add_argument("--order", choices=["rows", "columns", "mean"], default="rows",
-                   help="a grid: rows first then columns (default), the reverse, or the mean of both")
+                   help="a grid: rows first then columns (default) or the reverse; mean (of both) is in "
+                        "lfcl.reconstruct_grid only")
     r.add_argument("--rows", help="only image rows Y0:Y1 (a band, for quick trials)")
     r.add_argument("--cols", help="only image columns X0:X1 (with --rows: a window, for quick trials on a grid)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
