@@ -525,7 +525,7 @@ def _check_row(files, across: str = "vertical") -> dict:
 
     found = check_files(files, across=across)
     if found.rectified is False:
-        print(f"lfcl: warning: {found.message([Path(f).name for f in files])}", file=sys.stderr)
+        print(f"lfcl: warning: {found.message([f.name for f in files])}", file=sys.stderr)
     return found.describe()
 
 

@@ -83,6 +83,18 @@ def test_a_grid_in_hdf5_is_reconstructed_and_evaluated_like_a_folder(tmp_path, c
     assert len(report["views"]) == 5 and report["views"][0]["truth"] == "grid.h5::LF[0, 1]"
 
 
+def test_an_unrectified_hdf5_row_is_warned_about_by_view_name(tmp_path, capsys):
+    scene = make_scene(height=96, width=160, disparities=(0.0, 1.0, 2.0), seed=11)  # tall enough to tile
+    moved = np.stack([np.rint(scene.render(k) * 255).astype(np.uint8) for k in range(5)])
+    moved[3] = np.roll(moved[3], 2, axis=0)  # view 3 two rows lower
+    with h5py.File(tmp_path / "moved.h5", "w") as f:
+        f.create_dataset("LF", data=moved)
+    assert main(["reconstruct", str(tmp_path / "moved.h5"), "-o", str(tmp_path / "out"), "--rate", "2", "--backend",
+                 "numpy", "--disparity", "0", "2", "--quality", "fast", "--quiet", "--rows", "0:16"]) == 0
+    warning = [line for line in capsys.readouterr().err.splitlines() if line.startswith("lfcl: warning:")]
+    assert len(warning) == 1 and "moved.h5::LF[" in warning[0] and "vertically" in warning[0]
+
+
 def test_hdf5_names_and_axes_that_do_not_fit_are_one_line_errors(row_sources, tmp_path, capsys):
     _, h5 = row_sources
     with h5py.File(tmp_path / "two.h5", "w") as f:
