@@ -23,7 +23,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["EXTENSIONS", "DATASETS", "H5View", "is_hdf5", "split_name", "LightFieldH5", "open_light_field"]
+__all__ = ["EXTENSIONS", "DATASETS", "pixel_type", "image_size", "H5View", "is_hdf5", "split_name", "LightFieldH5",
+           "open_light_field"]
 
 EXTENSIONS = (".h5", ".hdf5", ".he5")
 DATASETS = ("LF", "lf", "light_field", "data")  # looked for, in this order, where a file holds several
@@ -47,6 +48,19 @@ def is_hdf5(path: str | os.PathLike) -> bool:
     return file.suffix.lower() in EXTENSIONS
 
 
+def pixel_type(dtype) -> np.dtype:
+    """The type lfcl reads a dataset's pixels as: its own, in this machine's byte order, where
+    that is uint8, uint16, float16 or float32; float32 otherwise."""
+    native = np.dtype(dtype).newbyteorder("=")
+    return native if native in _KINDS else np.dtype(np.float32)
+
+
+def image_size(axes: str, shape: tuple[int, ...]) -> tuple[int, int, int]:
+    """(height, width, channels) of each view of a dataset with these axes and shape."""
+    size = dict(zip(axes, shape))
+    return size["y"], size["x"], size.get("c", 1)
+
+
 def _h5py():
     try:
         import h5py
@@ -68,7 +82,11 @@ class H5View:
 
     @property
     def name(self) -> str:
-        return f"{self.path.name}::{self.dataset}[{', '.join(str(i) for i in self.index)}]"
+        return f"{self.path.name}::{self._within}"
+
+    @property
+    def _within(self) -> str:
+        return f"{self.dataset}[{', '.join(str(i) for i in self.index)}]"
 
     @property
     def suffix(self) -> str:
@@ -78,7 +96,7 @@ class H5View:
         return replace(self, path=self.path.resolve())
 
     def __str__(self) -> str:
-        return f"{self.path}::{self.dataset}[{', '.join(str(i) for i in self.index)}]"
+        return f"{self.path}::{self._within}"
 
     def selection(self, rows: slice = slice(None)) -> tuple[Any, ...]:
         """The dataset's index for this view's image rows ``rows``, in the dataset's axis order."""
@@ -91,9 +109,7 @@ class H5View:
         kept = [a for a in self.axes if a not in "vu"]  # the order of the block's axes
         if "c" not in kept:
             block, kept = block[..., None], kept + ["c"]
-        block = np.transpose(block, [kept.index(a) for a in "yxc"])
-        native = block.dtype.newbyteorder("=")  # a big-endian dataset's pixels in this machine's order
-        return block.astype(native) if native in _KINDS else block.astype(np.float32)
+        return np.transpose(block, [kept.index(a) for a in "yxc"]).astype(pixel_type(block.dtype))
 
 
 @dataclass
@@ -114,8 +130,7 @@ class LightFieldH5:
 
     @property
     def image(self) -> tuple[int, int, int]:
-        size = dict(zip(self.axes, self.shape))
-        return size["y"], size["x"], size.get("c", 1)
+        return image_size(self.axes, self.shape)
 
     def view(self, i: int, j: int) -> H5View:
         index = tuple(i if a == "v" else j for a in self.axes if a in "vu")

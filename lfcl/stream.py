@@ -111,7 +111,7 @@ class BandReader:
     def __init__(self, files: Sequence[ViewSource], window: tuple[slice, slice] | None = None):
         import OpenImageIO as oiio
 
-        from .hdf5 import H5View, _OpenFiles
+        from .hdf5 import H5View, _OpenFiles, image_size, pixel_type
 
         self.files = list(files)
         self._inputs: list = []
@@ -122,11 +122,8 @@ class BandReader:
         for f in self.files:
             if isinstance(f, H5View):
                 dataset = self._h5.dataset(f)
-                size = dict(zip(f.axes, dataset.shape))
                 self._inputs.append(dataset)
-                dtype = np.dtype(dataset.dtype).newbyteorder("=")  # pixels come back in this machine's order
-                sizes.append((size["y"], size["x"], size.get("c", 1),
-                              dtype if dtype in (np.uint8, np.uint16, np.float16) else np.dtype(np.float32)))
+                sizes.append((*image_size(f.axes, dataset.shape), pixel_type(dataset.dtype)))
                 continue
             inp = oiio.ImageInput.open(str(f))
             if inp is None:
