@@ -30,7 +30,7 @@ warns above 0.5 px, where the loss reaches 0.5 dB or more (README, "Rectified in
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -247,32 +247,40 @@ def _picked_pairs(n: int, pairs: int) -> list[int]:
     return [int(i) for i in np.unique(np.linspace(0, n - 2, min(pairs, n - 1)).round().astype(int))] if n > 1 else []
 
 
+def _measure(gray_of: Callable[[int], np.ndarray], n: int, across: str, pairs: int, limit: float) -> Rectification:
+    """Up to ``pairs`` neighbouring pairs of the n views ``gray_of(i)`` gives, each view asked for
+    once (a pair's second view is the next pair's first where they meet)."""
+    if across not in ("vertical", "horizontal"):
+        raise ValueError(f"across must be 'vertical' or 'horizontal', got {across!r}")
+    found = []
+    held: tuple[int, np.ndarray] | None = None
+    for i in _picked_pairs(n, pairs):
+        a = held[1] if held is not None and held[0] == i else gray_of(i)
+        b = gray_of(i + 1)
+        held = (i + 1, b)
+        found.append(_pair(a, b, i, i + 1, across == "vertical"))
+    return Rectification(tuple(found), across, limit)
+
+
 def check_rectification(views: np.ndarray, *, across: str = "vertical", pairs: int = PAIRS,
                         limit: float = LIMIT) -> Rectification:
     """Measure ``views`` ((n, H, W) or (n, H, W, C), a row of cameras in order; ``across``
     "horizontal" for a column of cameras) for offsets across the line of cameras, on up to
     ``pairs`` neighbouring pairs spread along it."""
-    if across not in ("vertical", "horizontal"):
-        raise ValueError(f"across must be 'vertical' or 'horizontal', got {across!r}")
     arr = np.asarray(views)
-    found = tuple(_pair(_gray(arr[i]), _gray(arr[i + 1]), i, i + 1, across == "vertical")
-                  for i in _picked_pairs(len(arr), pairs))
-    return Rectification(found, across, limit)
+    return _measure(lambda i: _gray(arr[i]), len(arr), across, pairs, limit)
 
 
-def _read_views(files: Sequence[ViewSource], window) -> list[np.ndarray]:
+def _read_view(file: ViewSource, window) -> np.ndarray:
     from .stream import BandReader
 
-    with BandReader(files, window) as reader:
-        return [_gray(v) for v in reader.read(0, reader.height)]
+    with BandReader([file], window) as reader:
+        return _gray(reader.read(0, reader.height)[0])
 
 
 def check_files(files: Sequence[ViewSource], window=None, *, across: str = "vertical", pairs: int = PAIRS,
                 limit: float = LIMIT) -> Rectification:
     """:func:`check_rectification` on image files (a row of cameras in order; ``window``: the
-    (rows, cols) slices to read), reading only the views of the pairs checked, two at a time."""
-    found = []
-    for i in _picked_pairs(len(files), pairs):
-        a, b = _read_views([files[i], files[i + 1]], window)
-        found.append(_pair(a, b, i, i + 1, across == "vertical"))
-    return Rectification(tuple(found), across, limit)
+    (rows, cols) slices to read), reading only the views of the pairs checked, each once, and
+    holding at most two."""
+    return _measure(lambda i: _read_view(files[i], window), len(files), across, pairs, limit)
