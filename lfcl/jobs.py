@@ -246,7 +246,6 @@ def run_grid(files: Sequence[Sequence[ViewSource]], out_dir: Path, names: Sequen
     captured columns first, copied into stores and read transposed, then every dense row).
     Memory is bounded as for a row; each pass resumes on its own.  ``memory``: as for
     :func:`run_row`, one value for every pass."""
-    from tqdm import tqdm
 
     start = time.perf_counter()
     memory = default_memory() if memory is None else memory
@@ -285,24 +284,33 @@ def run_grid(files: Sequence[Sequence[ViewSource]], out_dir: Path, names: Sequen
                               key=dict(key or {}, pass_=f"column {j}"), label=f"column {j + 1}/{cols}")
         col_jobs.append(job)
         col_stores.append(store)
-    total = sum(len(row) for row in names)
+    _write_grid(out_dir, [(store, [names[i][j] for i in range(len(names))]) for j, store in enumerate(col_stores)],
+                True, row_stores + col_stores, progress)
+    return GridJob(row_jobs, col_jobs, rates, time.perf_counter() - start, peak_rss_bytes(), memory)
+
+
+def _write_grid(out_dir: Path, outputs: list[tuple[WorkStore, list[str]]], transposed: bool,
+                stores: list[WorkStore], progress: bool) -> None:
+    """Every output image from the last pass's stores (``transposed``: a column pass's), then
+    every work store removed."""
+    from tqdm import tqdm
+
+    total = sum(len(names) for _, names in outputs)
     wbar = tqdm(total=total, unit="view", desc="writing", file=sys.stderr, disable=not progress, leave=False)
     try:
-        for j, store in enumerate(col_stores):
-            write_from_store(store, [names[i][j] for i in range(len(names))], out_dir, progress=wbar, transposed=True)
+        for store, names in outputs:
+            write_from_store(store, names, out_dir, progress=wbar, transposed=transposed)
     finally:
         wbar.close()
-    for s in row_stores + col_stores:
+    for s in stores:
         s.remove()
-    shutil.rmtree(work, ignore_errors=True)
-    return GridJob(row_jobs, col_jobs, rates, time.perf_counter() - start, peak_rss_bytes(), memory)
+    shutil.rmtree(out_dir / WORK_DIR, ignore_errors=True)
 
 
 def _columns_first(files, out_dir: Path, names, rates: tuple[int, int], disparity, disparity_v, start: float,
                    common: dict, key: dict | None, window) -> GridJob:
     """:func:`run_grid` with the columns first: each captured column copied into a store,
     through the column pass (read transposed), then every dense row from those results."""
-    from tqdm import tqdm
 
     ry, rx = rates
     work = out_dir / WORK_DIR
@@ -324,16 +332,8 @@ def _columns_first(files, out_dir: Path, names, rates: tuple[int, int], disparit
                               label=f"row {i + 1}/{dense_rows}", **common)
         row_jobs.append(job)
         row_stores.append(store)
-    total = sum(len(row) for row in names)
-    wbar = tqdm(total=total, unit="view", desc="writing", file=sys.stderr, disable=not common["progress"], leave=False)
-    try:
-        for i, store in enumerate(row_stores):
-            write_from_store(store, list(names[i]), out_dir, progress=wbar)
-    finally:
-        wbar.close()
-    for s in captured + col_stores + row_stores:
-        s.remove()
-    shutil.rmtree(work, ignore_errors=True)
+    _write_grid(out_dir, [(store, list(names[i])) for i, store in enumerate(row_stores)], False,
+                captured + col_stores + row_stores, common["progress"])
     return GridJob(row_jobs, col_jobs, rates, time.perf_counter() - start, peak_rss_bytes(), common["memory"])
 
 
