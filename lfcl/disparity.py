@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .epi import _lanczos_weights
+
 __all__ = ["estimate_disparity", "match_disparity", "disparity_maps", "propagate_disparity", "MATCHERS"]
 
 
@@ -188,8 +190,8 @@ def _half_shifted(b: np.ndarray, direction: int, lobes: int = HALF_SHIFT_LOBES) 
     """b(x - direction / 2) along the last axis: a windowed-sinc (Lanczos) half-pixel shift,
     its taps normalised to 1, edges replicated."""
     m = np.arange(1 - lobes, lobes + 1)  # b(x - direction m) weighs in at distance m - 1/2
-    taps = np.sinc(m - 0.5) * np.sinc((m - 0.5) / lobes)
-    taps = (taps / taps.sum()).astype(np.float32)
+    _, weights = _lanczos_weights(np.asarray(0.5), lobes)  # for taps 1 - lobes .. lobes: the same m
+    taps = np.array(weights, dtype=np.float32)
     w, pad = b.shape[-1], lobes + 1
     padded = np.pad(b, ((0, 0), (pad, pad)), mode="edge")
     out = np.zeros(b.shape, dtype=np.float32)
